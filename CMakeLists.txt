@@ -1,0 +1,67 @@
+cmake_minimum_required(VERSION 3.18)
+project(gtc VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+# never -march=native: Eigen's alignment would differ from the prebuilt libpinocchio
+
+if(DEFINED SKBUILD)
+  set(gtc_python_default ON)
+else()
+  set(gtc_python_default OFF)
+endif()
+option(GTC_BUILD_PYTHON "Build the nanobind extension gtc._core" ${gtc_python_default})
+option(GTC_BUILD_TESTS "Build the C++ tests (GoogleTest, ctest)" OFF)
+if(GTC_BUILD_PYTHON)
+  set(GTC_PYTHON_COMPONENTS Development.Module)
+endif()
+
+# Pinocchio, Eigen and urdfdom come from the pin / cmeel wheels installed in
+# the Python environment: ask that environment where their prefix is
+find_package(Python 3.9 REQUIRED COMPONENTS Interpreter ${GTC_PYTHON_COMPONENTS})
+execute_process(COMMAND "${Python_EXECUTABLE}" -m cmeel cmake
+  OUTPUT_VARIABLE GTC_CMEEL_PREFIX OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET
+  RESULT_VARIABLE cmeel_result)
+if(cmeel_result EQUAL 0 AND EXISTS "${GTC_CMEEL_PREFIX}")
+  list(APPEND CMAKE_PREFIX_PATH "${GTC_CMEEL_PREFIX}")
+endif()
+find_package(pinocchio REQUIRED)
+find_package(tinyxml2 REQUIRED)
+find_package(console_bridge REQUIRED)
+
+add_library(gtc_core STATIC cpp/src/robot.cpp cpp/src/dynamics.cpp cpp/src/timing.cpp)
+add_library(gtc::gtc_core ALIAS gtc_core)
+target_include_directories(gtc_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(gtc_core
+  PUBLIC pinocchio::pinocchio_default pinocchio::pinocchio_parsers
+  PRIVATE tinyxml2::tinyxml2 console_bridge::console_bridge)
+target_compile_options(gtc_core PRIVATE -Wall -Wextra)
+
+if(GTC_BUILD_PYTHON)
+  execute_process(COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
+    OUTPUT_VARIABLE nanobind_ROOT OUTPUT_STRIP_TRAILING_WHITESPACE)
+  find_package(nanobind CONFIG REQUIRED)
+  nanobind_add_module(_core NB_STATIC cpp/bindings/core.cpp)
+  target_link_libraries(_core PRIVATE gtc_core)
+  # the installed extension (site-packages/gtc/) finds libpinocchio in the wheel's prefix
+  set_target_properties(_core PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib")
+  install(TARGETS _core LIBRARY DESTINATION gtc)
+endif()
+
+if(GTC_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_executable(gtc_tests cpp/tests/test_dynamics.cpp cpp/tests/test_realtime.cpp)
+  target_link_libraries(gtc_tests PRIVATE gtc_core GTest::gtest GTest::gtest_main)
+  # arms of the example-robot-data wheel
+  target_compile_definitions(gtc_tests PRIVATE
+    GTC_ROBOTS_DIR="${GTC_CMEEL_PREFIX}/share/example-robot-data/robots")
+  include(GoogleTest)
+  gtest_discover_tests(gtc_tests DISCOVERY_TIMEOUT 60)
+endif()

@@ -1,0 +1,51 @@
+# make demo  — the main job (for now: the built-in LWR IV+ model and its dynamics timing)
+# make test  — all tests: C++ (ctest) and Python (pytest)
+# make bench — speed measurements (never part of the tests)
+
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+PIP := $(VENV)/bin/pip
+DEPS_STAMP := $(VENV)/.deps-installed
+BUILD_DIR := build/py
+INSTALL_STAMP := $(BUILD_DIR)/.installed
+SOURCES := $(shell find cpp src -type f \( -name '*.cpp' -o -name '*.hpp' -o -name '*.py' \)) CMakeLists.txt pyproject.toml
+
+.PHONY: all install demo test test-cpp test-python bench clean
+
+all: install
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+
+# the heavy wheels (Pinocchio, Boost, Eigen ... about 800 MB) are installed once
+$(DEPS_STAMP): requirements-dev.txt | $(PY)
+	$(PIP) install --quiet -r requirements-dev.txt
+	touch $@
+
+# build without isolation against the wheels above; the build tree is kept,
+# so a rebuild only recompiles what changed; the C++ tests are built with it
+$(INSTALL_STAMP): $(DEPS_STAMP) $(SOURCES)
+	$(PIP) install --quiet --no-build-isolation --no-deps \
+	  -C build-dir=$(BUILD_DIR) -C cmake.define.GTC_BUILD_TESTS=ON -C cmake.define.GTC_BUILD_PYTHON=ON .
+	touch $@
+
+install: $(INSTALL_STAMP)
+
+demo: install
+	$(VENV)/bin/gtc info lwr4plus
+
+test-cpp: install
+	ctest --test-dir $(BUILD_DIR) --output-on-failure
+
+test-python: install
+	$(PY) -m pytest -q
+
+test: test-cpp test-python
+
+bench: install
+	$(VENV)/bin/gtc info lwr4plus --repetitions 101
+	$(VENV)/bin/gtc info panda --repetitions 101
+
+clean:
+	rm -rf build

@@ -1,0 +1,208 @@
+// gtc._core: a thin binding of the C++ core, one-to-one with it.
+// numpy float64 in and out; shapes are checked in C++ (gtc::checked) and
+// reported as ValueError naming the argument.
+#include "gtc/dynamics.hpp"
+#include "gtc/errors.hpp"
+#include "gtc/robot.hpp"
+#include "gtc/timing.hpp"
+
+#include <nanobind/eigen/dense.h>
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/map.h>
+#include <nanobind/stl/optional.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+#include <optional>
+
+namespace nb = nanobind;
+using namespace nb::literals;
+
+namespace {
+
+using Vector = Eigen::VectorXd;
+using Matrix = Eigen::MatrixXd;
+using Matrix6x = Eigen::Matrix<double, 6, Eigen::Dynamic>;
+using In = Eigen::Ref<const Eigen::VectorXd>;
+using OutArray = nb::ndarray<double, nb::numpy, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using OptOut = std::optional<OutArray>;
+
+gtc::RobotOptions makeOptions(const std::vector<std::string>& locked_joints,
+                              const std::vector<double>& locked_positions,
+                              const std::string& ee_frame, const Vector& armature) {
+  gtc::RobotOptions o;
+  o.locked_joints = locked_joints;
+  o.locked_positions = locked_positions;
+  o.ee_frame = ee_frame;
+  o.armature = armature;
+  return o;
+}
+
+const char* kindName(gtc::JointKind k) {
+  switch (k) {
+    case gtc::JointKind::kRevolute: return "revolute";
+    case gtc::JointKind::kContinuous: return "continuous";
+    case gtc::JointKind::kPrismatic: return "prismatic";
+  }
+  return "unknown";
+}
+
+pinocchio::ReferenceFrame parseReference(const std::string& name) {
+  if (name == "local_world_aligned") return pinocchio::LOCAL_WORLD_ALIGNED;
+  if (name == "world") return pinocchio::WORLD;
+  if (name == "local") return pinocchio::LOCAL;
+  throw std::invalid_argument(
+      "reference: expected one of 'local_world_aligned', 'world', 'local', got '" + name + "'");
+}
+
+// write into out= when given (no allocation), else into a new array
+template <typename F>
+nb::object vectorResult(int n, const OptOut& out, F&& f) {
+  if (out) {
+    gtc::check::size("out", static_cast<Eigen::Index>(out->shape(0)), n);
+    Eigen::Map<Eigen::VectorXd> view(out->data(), n);
+    f(view);
+    return nb::cast(*out);
+  }
+  Vector result(n);
+  f(result);
+  return nb::cast(std::move(result));
+}
+
+}  // namespace
+
+NB_MODULE(_core, m) {
+  m.doc() = "gtc C++ core (private; use the gtc package)";
+
+  nb::exception<gtc::ModelError>(m, "ModelError", PyExc_ValueError);
+  nb::register_exception_translator([](const std::exception_ptr& p, void*) {
+    try {
+      std::rethrow_exception(p);
+    } catch (const gtc::FileNotFound& e) {
+      PyErr_SetString(PyExc_FileNotFoundError, e.what());
+    }
+  });
+
+  nb::class_<gtc::Robot>(m, "Robot")
+      .def_static(
+          "from_urdf_file",
+          [](const std::string& path, const std::vector<std::string>& locked_joints,
+             const std::vector<double>& locked_positions, const std::string& ee_frame,
+             const Vector& armature) {
+            return gtc::Robot::fromUrdfFile(
+                path, makeOptions(locked_joints, locked_positions, ee_frame, armature));
+          },
+          "path"_a, "locked_joints"_a, "locked_positions"_a, "ee_frame"_a, "armature"_a)
+      .def_static(
+          "from_urdf_string",
+          [](const std::string& xml, const std::vector<std::string>& locked_joints,
+             const std::vector<double>& locked_positions, const std::string& ee_frame,
+             const Vector& armature) {
+            return gtc::Robot::fromUrdfString(
+                xml, makeOptions(locked_joints, locked_positions, ee_frame, armature));
+          },
+          "xml"_a, "locked_joints"_a, "locked_positions"_a, "ee_frame"_a, "armature"_a)
+      .def_prop_ro("name", &gtc::Robot::name)
+      .def_prop_ro("nv", &gtc::Robot::nv)
+      .def_prop_ro("nq", &gtc::Robot::nq)
+      .def_prop_ro("joint_names", &gtc::Robot::jointNames)
+      .def_prop_ro("joint_kinds",
+                   [](const gtc::Robot& r) {
+                     std::vector<std::string> out;
+                     for (auto k : r.jointKinds()) out.emplace_back(kindName(k));
+                     return out;
+                   })
+      .def_prop_ro("position_lower", [](const gtc::Robot& r) { return Vector(r.positionLower()); })
+      .def_prop_ro("position_upper", [](const gtc::Robot& r) { return Vector(r.positionUpper()); })
+      .def_prop_ro("velocity_limit", [](const gtc::Robot& r) { return Vector(r.velocityLimit()); })
+      .def_prop_ro("torque_limit", [](const gtc::Robot& r) { return Vector(r.torqueLimit()); })
+      .def_prop_ro("armature", [](const gtc::Robot& r) { return Vector(r.armature()); })
+      .def_prop_ro("gravity_vector",
+                   [](const gtc::Robot& r) { return Eigen::Vector3d(r.model().gravity.linear()); })
+      .def_prop_ro("total_mass", &gtc::Robot::totalMass)
+      .def_prop_ro("ee_frame", &gtc::Robot::eeFrameName)
+      .def_prop_ro("ee_frame_id", [](const gtc::Robot& r) { return (std::size_t)r.eeFrame(); })
+      .def("frame_id", [](const gtc::Robot& r, const std::string& n) { return (std::size_t)r.frameId(n); },
+           "name"_a)
+      .def_prop_ro("frame_names", &gtc::Robot::frameNames);
+
+  nb::class_<gtc::Workspace>(m, "Workspace")
+      .def(nb::init<const gtc::Robot&>(), "robot"_a, nb::keep_alive<1, 2>());
+
+  m.def(
+      "mass_matrix",
+      [](const gtc::Robot& r, gtc::Workspace& ws, const In& q) {
+        Matrix M(r.nv(), r.nv());
+        gtc::checked::massMatrix(r, ws, q, M);
+        return M;
+      },
+      "robot"_a, "ws"_a, "q"_a, "M(q) [kg m^2], shape (nv, nv)");
+  m.def(
+      "coriolis_matrix",
+      [](const gtc::Robot& r, gtc::Workspace& ws, const In& q, const In& qd) {
+        Matrix C(r.nv(), r.nv());
+        gtc::checked::coriolisMatrix(r, ws, q, qd, C);
+        return C;
+      },
+      "robot"_a, "ws"_a, "q"_a, "qd"_a, "Christoffel C(q, qd), shape (nv, nv)");
+  m.def(
+      "gravity",
+      [](const gtc::Robot& r, gtc::Workspace& ws, const In& q) {
+        Vector g(r.nv());
+        gtc::checked::gravity(r, ws, q, g);
+        return g;
+      },
+      "robot"_a, "ws"_a, "q"_a, "g(q) [Nm], shape (nv,)");
+  m.def(
+      "inverse_dynamics",
+      [](const gtc::Robot& r, gtc::Workspace& ws, const In& q, const In& qd, const In& qdd,
+         OptOut out) -> nb::object {
+        return vectorResult(r.nv(), out, [&](gtc::VectorOut tau) {
+          gtc::checked::inverseDynamics(r, ws, q, qd, qdd, tau);
+        });
+      },
+      "robot"_a, "ws"_a, "q"_a, "qd"_a, "qdd"_a, "out"_a = nb::none(),
+      "M qdd + C qd + g [Nm], shape (nv,)");
+  m.def(
+      "passivity_torque",
+      [](const gtc::Robot& r, gtc::Workspace& ws, const In& q, const In& qd, const In& qd_ref,
+         const In& qdd_ref, OptOut out) -> nb::object {
+        return vectorResult(r.nv(), out, [&](gtc::VectorOut tau) {
+          gtc::checked::passivityTorque(r, ws, q, qd, qd_ref, qdd_ref, tau);
+        });
+      },
+      "robot"_a, "ws"_a, "q"_a, "qd"_a, "qd_ref"_a, "qdd_ref"_a, "out"_a = nb::none(),
+      "M(q) qdd_ref + C(q, qd) qd_ref + g(q) [Nm] in one recursive pass, shape (nv,)");
+  m.def(
+      "frame_jacobian",
+      [](const gtc::Robot& r, gtc::Workspace& ws, const In& q, std::size_t frame,
+         const std::string& reference) {
+        Matrix6x J(6, r.nv());
+        gtc::checked::frameJacobian(r, ws, q, frame, parseReference(reference), J);
+        return J;
+      },
+      "robot"_a, "ws"_a, "q"_a, "frame"_a, "reference"_a, "J(q), shape (6, nv)");
+  m.def(
+      "frame_jdot_qd",
+      [](const gtc::Robot& r, gtc::Workspace& ws, const In& q, const In& qd, std::size_t frame,
+         const std::string& reference) {
+        Eigen::Matrix<double, 6, 1> a;
+        gtc::checked::frameJdotQd(r, ws, q, qd, frame, parseReference(reference), a);
+        return a;
+      },
+      "robot"_a, "ws"_a, "q"_a, "qd"_a, "frame"_a, "reference"_a, "J_dot(q, qd) qd, shape (6,)");
+
+  m.def(
+      "time_dynamics",
+      [](const gtc::Robot& r, int calls, int samples, std::uint32_t seed) {
+        const gtc::DynamicsTiming t = gtc::timeDynamics(r, calls, samples, seed);
+        return std::map<std::string, double>{{"mass_matrix", t.mass_matrix},
+                                             {"coriolis_matrix", t.coriolis_matrix},
+                                             {"gravity", t.gravity},
+                                             {"rnea", t.rnea},
+                                             {"passivity_torque", t.passivity_torque}};
+      },
+      "robot"_a, "calls"_a, "samples"_a, "seed"_a = 0, nb::call_guard<nb::gil_scoped_release>(),
+      "median time of one C++ call [ns] per dynamics function");
+}

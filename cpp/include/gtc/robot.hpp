@@ -1,0 +1,81 @@
+// gtc::Robot — an immutable model of a fixed-base arm.
+//
+// Built from a URDF (file or XML string) through urdfdom and Pinocchio, with
+// three changes a controller wants:
+//   - continuous joints become plain angle coordinates (nq = nv, the paper's
+//     footnote 2), instead of Pinocchio's (cos, sin) form;
+//   - named joints can be locked at given positions (e.g. gripper fingers);
+//   - an end-effector frame is named once and checked.
+// Supported joints: revolute, continuous, prismatic (fixed joints merge their
+// links). A floating or planar joint, or a model without a movable joint, is a
+// gtc::ModelError naming the joint.
+#pragma once
+
+#include <pinocchio/multibody/data.hpp>
+#include <pinocchio/multibody/model.hpp>
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace gtc {
+
+enum class JointKind : int { kRevolute = 0, kContinuous = 1, kPrismatic = 2 };
+
+struct RobotOptions {
+  // joints to remove from the model, held at locked_positions (same length;
+  // empty means 0 [rad or m] for each)
+  std::vector<std::string> locked_joints;
+  std::vector<double> locked_positions;
+  // end-effector frame; empty means the link moved by the last joint
+  std::string ee_frame;
+  // reflected rotor inertia per joint [kg m^2 or kg], added to diag(M);
+  // empty means zero, one value applies to every joint
+  Eigen::VectorXd armature;
+};
+
+class Robot {
+ public:
+  // throw gtc::FileNotFound, gtc::ModelError or std::invalid_argument
+  static Robot fromUrdfFile(const std::string& path, const RobotOptions& options = {});
+  static Robot fromUrdfString(const std::string& xml, const RobotOptions& options = {});
+
+  const pinocchio::Model& model() const noexcept { return model_; }
+  const std::string& name() const noexcept { return name_; }
+  int nv() const noexcept { return model_.nv; }
+  int nq() const noexcept { return model_.nq; }
+
+  // one entry per coordinate, in coordinate order
+  const std::vector<std::string>& jointNames() const noexcept { return joint_names_; }
+  const std::vector<JointKind>& jointKinds() const noexcept { return joint_kinds_; }
+  // position limits [rad or m] (+-inf for continuous joints), velocity
+  // limits [rad/s or m/s], torque limits [Nm or N], as in the URDF
+  const Eigen::VectorXd& positionLower() const noexcept { return model_.lowerPositionLimit; }
+  const Eigen::VectorXd& positionUpper() const noexcept { return model_.upperPositionLimit; }
+  const Eigen::VectorXd& velocityLimit() const noexcept { return model_.upperVelocityLimit; }
+  const Eigen::VectorXd& torqueLimit() const noexcept { return model_.upperEffortLimit; }
+  const Eigen::VectorXd& armature() const noexcept { return model_.armature; }
+
+  // sum of all link masses [kg] (the fixed base included)
+  double totalMass() const noexcept;
+
+  pinocchio::FrameIndex eeFrame() const noexcept { return ee_frame_; }
+  const std::string& eeFrameName() const noexcept { return model_.frames[ee_frame_].name; }
+  // index of a frame by name; throws gtc::ModelError if there is none
+  pinocchio::FrameIndex frameId(const std::string& name) const;
+  std::vector<std::string> frameNames() const;
+
+ private:
+  Robot() = default;
+  static Robot build(const std::string& source_name, const std::string& xml,
+                     const RobotOptions& options);
+
+  pinocchio::Model model_;
+  std::string name_;
+  std::vector<std::string> joint_names_;
+  std::vector<JointKind> joint_kinds_;
+  pinocchio::FrameIndex ee_frame_ = 0;
+};
+
+}  // namespace gtc

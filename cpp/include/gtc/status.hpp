@@ -1,0 +1,25 @@
+// Status codes of the real-time (noexcept) path.
+#pragma once
+
+namespace gtc {
+
+// every noexcept compute call returns one of these; the throwing wrappers used
+// by Python turn a non-Ok status into an exception with a full message.
+enum class Status : int {
+  kOk = 0,           // result written
+  kInvalidSize = 1,  // an input or output has the wrong size; outputs untouched
+  kNonFinite = 2,    // an input holds NaN or inf; outputs set to zero
+  kInvalidFrame = 3, // a frame index is out of range; outputs untouched
+};
+
+inline const char* toString(Status s) noexcept {
+  switch (s) {
+    case Status::kOk: return "ok";
+    case Status::kInvalidSize: return "invalid size";
+    case Status::kNonFinite: return "non-finite input";
+    case Status::kInvalidFrame: return "invalid frame";
+  }
+  return "unknown status";
+}
+
+}  // namespace gtc

@@ -1,0 +1,322 @@
+// Dynamics terms on Pinocchio, and the one-pass passivity inverse dynamics.
+#include "gtc/dynamics.hpp"
+
+#include "gtc/errors.hpp"
+
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/multibody/visitor.hpp>
+
+namespace gtc {
+namespace {
+
+bool allFinite(const VectorIn& x) noexcept { return x.allFinite(); }
+
+bool sizesOk(const Robot& robot, const Workspace& ws) noexcept {
+  return ws.zero.size() == robot.nv();
+}
+
+// forward step of the passivity pass for body i (body-frame spatial algebra):
+//   v_i  = iX_p v_p  + S_i qd_i                       actual velocity
+//   vr_i = iX_p vr_p + S_i qdr_i                      reference velocity
+//   ar_i = iX_p ar_p + S_i qddr_i + v_i x (S_i qdr_i) reference acceleration,
+//                                                     d/dt(J_i) qd_ref included
+//   f_i  = I_i ar_i + B_i(v_i) vr_i                   body force
+// with the body Coriolis matrix of Echeandia and Wensing (2021)
+//   B(v) vr = 1/2 [ v x* (I vr) + vr x* (I v) - I (v x vr) ],
+// which makes sum_i J_i^T (I_i J_i_dot + B_i J_i) the Christoffel C(q, qd).
+// For vr = v it reduces to RNEA's v x* (I v). All supported joints are 1-DoF
+// with a constant subspace S, so the joint bias c = S_dot qd is zero.
+//
+// The force is evaluated at the centre of mass, where I = diag(m 1, I_c) and
+// B(v) vr works out to (m wr x nu_c, 1/2 [w x I_c wr + wr x I_c w - I_c (w x wr)])
+// with nu_c the linear velocity of the CoM and w, wr the angular velocities;
+// then it is moved back to the body origin. This is about half the work of
+// three spatial inertia products.
+struct PassivityForwardStep : pinocchio::fusion::JointUnaryVisitorBase<PassivityForwardStep> {
+  using ArgsType = boost::fusion::vector<const pinocchio::Model&, pinocchio::Data&, Workspace&,
+                                         const VectorIn&, const VectorIn&, const VectorIn&,
+                                         const VectorIn&>;
+
+  template <typename JointModel>
+  static void algo(const pinocchio::JointModelBase<JointModel>& jmodel,
+                   pinocchio::JointDataBase<typename JointModel::JointDataDerived>& jdata,
+                   const pinocchio::Model& model, pinocchio::Data& data, Workspace& ws,
+                   const VectorIn& q, const VectorIn& qd, const VectorIn& qd_ref,
+                   const VectorIn& qdd_ref) {
+    using Eigen::Vector3d;
+    const pinocchio::JointIndex i = jmodel.id();
+    const pinocchio::JointIndex parent = model.parents[i];
+    jmodel.calc(jdata.derived(), q, qd);
+
+    // kinematics of the joint
+    data.liMi[i] = model.jointPlacements[i] * jdata.M();
+    const pinocchio::Motion vj_ref = jdata.S() * jmodel.jointVelocitySelector(qd_ref);
+    data.v[i] = jdata.v();
+    ws.vr[i] = vj_ref;
+    if (parent > 0) {
+      data.v[i] += data.liMi[i].actInv(data.v[parent]);
+      ws.vr[i] += data.liMi[i].actInv(ws.vr[parent]);
+    }
+    ws.ar[i] = data.liMi[i].actInv(ws.ar[parent]);
+    ws.ar[i] += jdata.S() * jmodel.jointVelocitySelector(qdd_ref);
+    ws.ar[i] += data.v[i].cross(vj_ref);
+
+    // body force at the CoM c: F = m (a_c + wr x nu_c), N = I_c alpha_r + B's torque
+    const pinocchio::Inertia& I = model.inertias[i];
+    const Vector3d& c = I.lever();
+    const Vector3d w = data.v[i].angular();
+    const Vector3d wr = ws.vr[i].angular();
+    const Vector3d alpha_r = ws.ar[i].angular();
+    const Vector3d nu_c = data.v[i].linear() + w.cross(c);
+    const Vector3d a_c = ws.ar[i].linear() + alpha_r.cross(c);
+    const Vector3d F = I.mass() * (a_c + wr.cross(nu_c));
+    const Vector3d Icw = I.inertia() * w;
+    const Vector3d Icwr = I.inertia() * wr;
+    const Vector3d N = I.inertia() * (alpha_r - 0.5 * w.cross(wr)) +
+                       0.5 * (w.cross(Icwr) + wr.cross(Icw));
+    data.f[i].linear() = F;
+    data.f[i].angular() = N + c.cross(F);
+  }
+};
+
+// backward step: tau_i = S_i^T f_i, and the parent carries the child's force
+struct PassivityBackwardStep
+    : pinocchio::fusion::JointUnaryVisitorBase<PassivityBackwardStep> {
+  using ArgsType = boost::fusion::vector<const pinocchio::Model&, pinocchio::Data&>;
+
+  template <typename JointModel>
+  static void algo(const pinocchio::JointModelBase<JointModel>& jmodel,
+                   pinocchio::JointDataBase<typename JointModel::JointDataDerived>& jdata,
+                   const pinocchio::Model& model, pinocchio::Data& data) {
+    const pinocchio::JointIndex i = jmodel.id();
+    const pinocchio::JointIndex parent = model.parents[i];
+    jmodel.jointVelocitySelector(data.tau) = jdata.S().transpose() * data.f[i];
+    if (parent > 0) data.f[parent] += data.liMi[i].act(data.f[i]);
+  }
+};
+
+}  // namespace
+
+Workspace::Workspace(const Robot& robot)
+    : data(robot.model()),
+      vr(robot.model().njoints, pinocchio::Motion::Zero()),
+      ar(robot.model().njoints, pinocchio::Motion::Zero()),
+      J(6, robot.nv()),
+      zero(Eigen::VectorXd::Zero(robot.nv())) {
+  J.setZero();
+}
+
+Status massMatrix(const Robot& robot, Workspace& ws, const VectorIn& q, MatrixOut M) noexcept {
+  const int n = robot.nv();
+  if (!sizesOk(robot, ws) || q.size() != n || M.rows() != n || M.cols() != n)
+    return Status::kInvalidSize;
+  if (!allFinite(q)) {
+    M.setZero();
+    return Status::kNonFinite;
+  }
+  pinocchio::crba(robot.model(), ws.data, q, pinocchio::Convention::WORLD);
+  // CRBA fills the upper triangle
+  ws.data.M.triangularView<Eigen::StrictlyLower>() = ws.data.M.transpose();
+  M = ws.data.M;
+  return Status::kOk;
+}
+
+Status coriolisMatrix(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
+                      MatrixOut C) noexcept {
+  const int n = robot.nv();
+  if (!sizesOk(robot, ws) || q.size() != n || qd.size() != n || C.rows() != n || C.cols() != n)
+    return Status::kInvalidSize;
+  if (!allFinite(q) || !allFinite(qd)) {
+    C.setZero();
+    return Status::kNonFinite;
+  }
+  C = pinocchio::computeCoriolisMatrix(robot.model(), ws.data, q, qd);
+  return Status::kOk;
+}
+
+Status gravity(const Robot& robot, Workspace& ws, const VectorIn& q, VectorOut g) noexcept {
+  const int n = robot.nv();
+  if (!sizesOk(robot, ws) || q.size() != n || g.size() != n) return Status::kInvalidSize;
+  if (!allFinite(q)) {
+    g.setZero();
+    return Status::kNonFinite;
+  }
+  g = pinocchio::computeGeneralizedGravity(robot.model(), ws.data, q);
+  return Status::kOk;
+}
+
+Status inverseDynamics(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
+                       const VectorIn& qdd, VectorOut tau) noexcept {
+  const int n = robot.nv();
+  if (!sizesOk(robot, ws) || q.size() != n || qd.size() != n || qdd.size() != n ||
+      tau.size() != n)
+    return Status::kInvalidSize;
+  if (!allFinite(q) || !allFinite(qd) || !allFinite(qdd)) {
+    tau.setZero();
+    return Status::kNonFinite;
+  }
+  tau = pinocchio::rnea(robot.model(), ws.data, q, qd, qdd);
+  return Status::kOk;
+}
+
+Status passivityTorque(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
+                       const VectorIn& qd_ref, const VectorIn& qdd_ref, VectorOut tau) noexcept {
+  const pinocchio::Model& model = robot.model();
+  pinocchio::Data& data = ws.data;
+  const int n = robot.nv();
+  if (!sizesOk(robot, ws) || q.size() != n || qd.size() != n || qd_ref.size() != n ||
+      qdd_ref.size() != n || tau.size() != n)
+    return Status::kInvalidSize;
+  if (!allFinite(q) || !allFinite(qd) || !allFinite(qd_ref) || !allFinite(qdd_ref)) {
+    tau.setZero();
+    return Status::kNonFinite;
+  }
+
+  // gravity enters as an upward acceleration of the base
+  data.v[0].setZero();
+  ws.vr[0].setZero();
+  ws.ar[0] = -model.gravity;
+
+  using Forward = PassivityForwardStep;
+  Forward::ArgsType forward_args(model, data, ws, q, qd, qd_ref, qdd_ref);
+  for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i)
+    Forward::run(model.joints[i], data.joints[i], forward_args);
+
+  using Backward = PassivityBackwardStep;
+  Backward::ArgsType backward_args(model, data);
+  for (pinocchio::JointIndex i = static_cast<pinocchio::JointIndex>(model.njoints - 1); i > 0; --i)
+    Backward::run(model.joints[i], data.joints[i], backward_args);
+
+  // reflected rotor inertia: a constant diagonal of M, so no Coriolis part
+  tau = data.tau + model.armature.cwiseProduct(qdd_ref);
+  return Status::kOk;
+}
+
+Status frameJacobian(const Robot& robot, Workspace& ws, const VectorIn& q,
+                     pinocchio::FrameIndex frame, ReferenceFrame reference, MatrixOut J) noexcept {
+  const int n = robot.nv();
+  if (!sizesOk(robot, ws) || q.size() != n || J.rows() != 6 || J.cols() != n)
+    return Status::kInvalidSize;
+  if (frame >= robot.model().frames.size()) return Status::kInvalidFrame;
+  if (!allFinite(q)) {
+    J.setZero();
+    return Status::kNonFinite;
+  }
+  ws.J.setZero();
+  pinocchio::computeFrameJacobian(robot.model(), ws.data, q, frame, reference, ws.J);
+  J = ws.J;
+  return Status::kOk;
+}
+
+Status frameJdotQd(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
+                   pinocchio::FrameIndex frame, ReferenceFrame reference,
+                   Vector6Out jdot_qd) noexcept {
+  const int n = robot.nv();
+  if (!sizesOk(robot, ws) || q.size() != n || qd.size() != n) return Status::kInvalidSize;
+  if (frame >= robot.model().frames.size()) return Status::kInvalidFrame;
+  if (!allFinite(q) || !allFinite(qd)) {
+    jdot_qd.setZero();
+    return Status::kNonFinite;
+  }
+  // the frame's acceleration at qdd = 0 is J_dot qd
+  pinocchio::forwardKinematics(robot.model(), ws.data, q, qd, ws.zero);
+  if (reference == pinocchio::LOCAL_WORLD_ALIGNED) {
+    jdot_qd = pinocchio::getFrameClassicalAcceleration(robot.model(), ws.data, frame, reference)
+                  .toVector();
+  } else {
+    jdot_qd = pinocchio::getFrameAcceleration(robot.model(), ws.data, frame, reference).toVector();
+  }
+  return Status::kOk;
+}
+
+// the throwing side
+namespace checked {
+namespace {
+
+void throwIf(Status s, const char* call) {
+  if (s == Status::kOk) return;
+  // sizes and finiteness are checked before the call; what is left is a
+  // workspace built for another robot
+  throw std::invalid_argument(std::string(call) + ": " + toString(s) +
+                              " (is the workspace built for this robot?)");
+}
+
+void frameIndex(const Robot& robot, pinocchio::FrameIndex frame) {
+  const auto nframes = robot.model().frames.size();
+  if (frame >= nframes) {
+    throw std::invalid_argument("frame: expected an index below " + std::to_string(nframes) +
+                                ", got " + std::to_string(frame));
+  }
+}
+
+void matrix(const char* name, Eigen::Index rows, Eigen::Index cols, Eigen::Index er,
+            Eigen::Index ec) {
+  if (rows != er || cols != ec) {
+    throw std::invalid_argument(std::string(name) + ": expected shape (" + std::to_string(er) +
+                                ", " + std::to_string(ec) + "), got (" + std::to_string(rows) +
+                                ", " + std::to_string(cols) + ")");
+  }
+}
+
+}  // namespace
+
+void massMatrix(const Robot& robot, Workspace& ws, const VectorIn& q, MatrixOut M) {
+  check::vector("q", q, robot.nv());
+  matrix("M", M.rows(), M.cols(), robot.nv(), robot.nv());
+  throwIf(gtc::massMatrix(robot, ws, q, M), "mass_matrix");
+}
+
+void coriolisMatrix(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
+                    MatrixOut C) {
+  check::vector("q", q, robot.nv());
+  check::vector("qd", qd, robot.nv());
+  matrix("C", C.rows(), C.cols(), robot.nv(), robot.nv());
+  throwIf(gtc::coriolisMatrix(robot, ws, q, qd, C), "coriolis_matrix");
+}
+
+void gravity(const Robot& robot, Workspace& ws, const VectorIn& q, VectorOut g) {
+  check::vector("q", q, robot.nv());
+  check::size("g", g.size(), robot.nv());
+  throwIf(gtc::gravity(robot, ws, q, g), "gravity");
+}
+
+void inverseDynamics(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
+                     const VectorIn& qdd, VectorOut tau) {
+  check::vector("q", q, robot.nv());
+  check::vector("qd", qd, robot.nv());
+  check::vector("qdd", qdd, robot.nv());
+  check::size("tau", tau.size(), robot.nv());
+  throwIf(gtc::inverseDynamics(robot, ws, q, qd, qdd, tau), "inverse_dynamics");
+}
+
+void passivityTorque(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
+                     const VectorIn& qd_ref, const VectorIn& qdd_ref, VectorOut tau) {
+  check::vector("q", q, robot.nv());
+  check::vector("qd", qd, robot.nv());
+  check::vector("qd_ref", qd_ref, robot.nv());
+  check::vector("qdd_ref", qdd_ref, robot.nv());
+  check::size("tau", tau.size(), robot.nv());
+  throwIf(gtc::passivityTorque(robot, ws, q, qd, qd_ref, qdd_ref, tau), "passivity_torque");
+}
+
+void frameJacobian(const Robot& robot, Workspace& ws, const VectorIn& q,
+                   pinocchio::FrameIndex frame, ReferenceFrame reference, MatrixOut J) {
+  check::vector("q", q, robot.nv());
+  frameIndex(robot, frame);
+  matrix("J", J.rows(), J.cols(), 6, robot.nv());
+  throwIf(gtc::frameJacobian(robot, ws, q, frame, reference, J), "frame_jacobian");
+}
+
+void frameJdotQd(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
+                 pinocchio::FrameIndex frame, ReferenceFrame reference, Vector6Out jdot_qd) {
+  check::vector("q", q, robot.nv());
+  check::vector("qd", qd, robot.nv());
+  frameIndex(robot, frame);
+  throwIf(gtc::frameJdotQd(robot, ws, q, qd, frame, reference, jdot_qd), "frame_jdot_qd");
+}
+
+}  // namespace checked
+}  // namespace gtc

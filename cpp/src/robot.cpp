@@ -1,0 +1,227 @@
+// Building a gtc::Robot from a URDF: parse with urdfdom, rewrite joint types
+// for a controller, build with Pinocchio, lock joints, name the end effector.
+#include "gtc/robot.hpp"
+
+#include "gtc/errors.hpp"
+
+#include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/algorithm/model.hpp>
+#include <pinocchio/parsers/urdf.hpp>
+
+#include <console_bridge/console.h>
+#include <tinyxml2.h>
+#include <urdf_parser/urdf_parser.h>
+
+#include <fstream>
+#include <limits>
+#include <map>
+#include <mutex>
+#include <sstream>
+
+namespace gtc {
+namespace {
+
+// collects urdfdom's error messages instead of printing them, so that a bad
+// file is reported in the exception and nowhere else
+class CollectingHandler : public console_bridge::OutputHandler {
+ public:
+  void log(const std::string& text, console_bridge::LogLevel level, const char*, int) override {
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR) {
+      if (!messages.empty()) messages += "; ";
+      messages += text;
+    }
+  }
+  std::string messages;
+};
+
+std::mutex& parserMutex() {
+  static std::mutex m;  // console_bridge's handler is process-global
+  return m;
+}
+
+std::string joinNames(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& n : names) out += (out.empty() ? "'" : ", '") + n + "'";
+  return out;
+}
+
+const char* urdfTypeName(int type) {
+  switch (type) {
+    case urdf::Joint::REVOLUTE: return "revolute";
+    case urdf::Joint::CONTINUOUS: return "continuous";
+    case urdf::Joint::PRISMATIC: return "prismatic";
+    case urdf::Joint::FLOATING: return "floating";
+    case urdf::Joint::PLANAR: return "planar";
+    case urdf::Joint::FIXED: return "fixed";
+    default: return "unknown";
+  }
+}
+
+urdf::ModelInterfaceSharedPtr parseUrdf(const std::string& source, const std::string& xml) {
+  // well-formed XML first: tinyxml2 names the line of the problem
+  tinyxml2::XMLDocument doc;
+  if (doc.Parse(xml.c_str(), xml.size()) != tinyxml2::XML_SUCCESS) {
+    throw ModelError(source + ": malformed XML: " + doc.ErrorStr());
+  }
+  std::lock_guard<std::mutex> lock(parserMutex());
+  CollectingHandler handler;
+  console_bridge::useOutputHandler(&handler);
+  urdf::ModelInterfaceSharedPtr tree = urdf::parseURDF(xml);
+  console_bridge::restorePreviousOutputHandler();
+  if (!tree) {
+    throw ModelError(source + ": not a valid URDF" +
+                     (handler.messages.empty() ? std::string() : ": " + handler.messages));
+  }
+  return tree;
+}
+
+}  // namespace
+
+Robot Robot::fromUrdfFile(const std::string& path, const RobotOptions& options) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw FileNotFound("URDF file not found or not readable: '" + path + "'");
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  return build("'" + path + "'", buffer.str(), options);
+}
+
+Robot Robot::fromUrdfString(const std::string& xml, const RobotOptions& options) {
+  return build("URDF string", xml, options);
+}
+
+Robot Robot::build(const std::string& source, const std::string& xml,
+                   const RobotOptions& options) {
+  urdf::ModelInterfaceSharedPtr tree = parseUrdf(source, xml);
+
+  // joint types: refuse what a fixed-base arm controller cannot use, and turn
+  // continuous joints into revolute ones without position limits
+  const double inf = std::numeric_limits<double>::infinity();
+  std::map<std::string, JointKind> kinds;
+  for (auto& [name, joint] : tree->joints_) {
+    switch (joint->type) {
+      case urdf::Joint::REVOLUTE: kinds[name] = JointKind::kRevolute; break;
+      case urdf::Joint::PRISMATIC: kinds[name] = JointKind::kPrismatic; break;
+      case urdf::Joint::FIXED: break;
+      case urdf::Joint::CONTINUOUS:
+        kinds[name] = JointKind::kContinuous;
+        joint->type = urdf::Joint::REVOLUTE;
+        if (!joint->limits) {
+          joint->limits = std::make_shared<urdf::JointLimits>();
+          joint->limits->effort = inf;
+          joint->limits->velocity = inf;
+        }
+        joint->limits->lower = -inf;
+        joint->limits->upper = inf;
+        break;
+      case urdf::Joint::FLOATING:
+        throw ModelError(source + ": joint '" + name +
+                         "' is floating: gtc models fixed-base arms only (no floating base)");
+      default:
+        throw ModelError(source + ": joint '" + name + "' has type '" +
+                         urdfTypeName(joint->type) +
+                         "', which is not supported (revolute, continuous, prismatic, fixed)");
+    }
+  }
+
+  pinocchio::Model full;
+  pinocchio::urdf::buildModel(tree, full, /*verbose=*/false, /*mimic=*/false);
+
+  // lock the named joints at their positions
+  Robot robot;
+  if (!options.locked_positions.empty() &&
+      options.locked_positions.size() != options.locked_joints.size()) {
+    std::ostringstream os;
+    os << "locked_positions: expected " << options.locked_joints.size()
+       << " values (one per locked joint), got " << options.locked_positions.size();
+    throw std::invalid_argument(os.str());
+  }
+  if (options.locked_joints.empty()) {
+    robot.model_ = full;
+  } else {
+    std::vector<std::string> movable(full.names.begin() + 1, full.names.end());
+    std::vector<pinocchio::JointIndex> ids;
+    Eigen::VectorXd q_ref = pinocchio::neutral(full);
+    for (std::size_t k = 0; k < options.locked_joints.size(); ++k) {
+      const std::string& name = options.locked_joints[k];
+      if (!full.existJointName(name)) {
+        throw ModelError("locked_joints: no movable joint named '" + name +
+                         "'; movable joints are " + joinNames(movable));
+      }
+      const pinocchio::JointIndex id = full.getJointId(name);
+      ids.push_back(id);
+      const double value = options.locked_positions.empty() ? 0.0 : options.locked_positions[k];
+      if (!std::isfinite(value)) {
+        std::ostringstream os;
+        os << "locked_positions[" << k << "]: expected a finite value, got " << value;
+        throw std::invalid_argument(os.str());
+      }
+      q_ref[full.idx_qs[id]] = value;
+    }
+    pinocchio::buildReducedModel(full, ids, q_ref, robot.model_);
+  }
+  pinocchio::Model& model = robot.model_;
+
+  if (model.nv == 0) throw ModelError(source + ": the model has no movable joint");
+  for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i) {
+    if (model.nqs[i] != 1 || model.nvs[i] != 1) {
+      throw ModelError(source + ": joint '" + model.names[i] + "' is not a 1-DoF joint");
+    }
+    robot.joint_names_.push_back(model.names[i]);
+    robot.joint_kinds_.push_back(kinds.at(model.names[i]));
+  }
+
+  // armature (reflected rotor inertia), added by Pinocchio to diag(M)
+  if (options.armature.size() > 0) {
+    // one value is broadcast to every joint
+    const Eigen::VectorXd armature =
+        options.armature.size() == 1 ? Eigen::VectorXd::Constant(model.nv, options.armature[0])
+                                     : options.armature;
+    check::size("armature", armature.size(), model.nv);
+    for (Eigen::Index i = 0; i < armature.size(); ++i) {
+      const double a = armature[i];
+      if (!std::isfinite(a) || a < 0.0) {
+        std::ostringstream os;
+        os << "armature[" << i << "]: expected a finite value >= 0, got " << a;
+        throw std::invalid_argument(os.str());
+      }
+    }
+    model.armature = armature;
+  }
+
+  // end-effector frame: named, or the link moved by the last joint
+  if (options.ee_frame.empty()) {
+    const auto last = static_cast<pinocchio::JointIndex>(model.njoints - 1);
+    for (pinocchio::FrameIndex f = 0; f < model.frames.size(); ++f) {
+      if (model.frames[f].type == pinocchio::BODY && model.frames[f].parentJoint == last) {
+        robot.ee_frame_ = f;
+        break;
+      }
+    }
+  } else {
+    robot.ee_frame_ = robot.frameId(options.ee_frame);
+  }
+  robot.name_ = tree->getName();
+  return robot;
+}
+
+double Robot::totalMass() const noexcept {
+  double m = 0.0;
+  for (const auto& inertia : model_.inertias) m += inertia.mass();
+  return m;
+}
+
+pinocchio::FrameIndex Robot::frameId(const std::string& name) const {
+  if (!model_.existFrame(name)) {
+    throw ModelError("frame: no frame named '" + name + "'; frames are " +
+                     joinNames(frameNames()));
+  }
+  return model_.getFrameId(name);
+}
+
+std::vector<std::string> Robot::frameNames() const {
+  std::vector<std::string> names;
+  for (const auto& f : model_.frames) names.push_back(f.name);
+  return names;
+}
+
+}  // namespace gtc

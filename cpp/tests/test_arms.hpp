@@ -1,0 +1,48 @@
+// Arms used by the C++ tests: two from the example-robot-data wheel and a
+// small inline URDF with a continuous and a prismatic joint.
+#pragma once
+
+#include "gtc/robot.hpp"
+
+#include <string>
+#include <vector>
+
+namespace gtc_test {
+
+inline const char* kThreeJointUrdf = R"(<?xml version="1.0"?>
+<robot name="three_joint">
+  <link name="base"/>
+  <link name="l1"><inertial><origin xyz="0.01 0.02 0.1"/><mass value="2.0"/>
+    <inertia ixx="0.02" iyy="0.03" izz="0.01" ixy="0.001" ixz="0.002" iyz="-0.001"/></inertial></link>
+  <link name="l2"><inertial><origin xyz="0.2 0.0 0.01"/><mass value="1.5"/>
+    <inertia ixx="0.01" iyy="0.02" izz="0.02" ixy="0" ixz="0.001" iyz="0"/></inertial></link>
+  <link name="l3"><inertial><origin xyz="0.0 0.05 0.1"/><mass value="0.8"/>
+    <inertia ixx="0.004" iyy="0.005" izz="0.003" ixy="0" ixz="0" iyz="0.0005"/></inertial></link>
+  <joint name="j1" type="continuous"><parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0.1"/><axis xyz="0 0 1"/><limit effort="50" velocity="2"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0 0 0.3" rpy="0.3 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="40" velocity="2"/></joint>
+  <joint name="j3" type="prismatic"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0.4 0 0"/><axis xyz="1 0 0"/>
+    <limit lower="-0.1" upper="0.2" effort="100" velocity="0.5"/></joint>
+</robot>)";
+
+inline std::string robotsDir() { return GTC_ROBOTS_DIR; }
+
+inline gtc::Robot panda() {
+  gtc::RobotOptions o;
+  o.locked_joints = {"panda_finger_joint1", "panda_finger_joint2"};
+  o.ee_frame = "panda_hand_tcp";
+  return gtc::Robot::fromUrdfFile(robotsDir() + "/panda_description/urdf/panda.urdf", o);
+}
+
+inline gtc::Robot ur5() {
+  return gtc::Robot::fromUrdfFile(robotsDir() + "/ur_description/urdf/ur5_robot.urdf");
+}
+
+inline gtc::Robot threeJoint() { return gtc::Robot::fromUrdfString(kThreeJointUrdf); }
+
+inline std::vector<gtc::Robot> allArms() { return {panda(), ur5(), threeJoint()}; }
+
+}  // namespace gtc_test

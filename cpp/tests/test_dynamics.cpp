@@ -1,0 +1,178 @@
+// The one-pass passivity dynamics against Pinocchio's own algorithms, the
+// Christoffel property by finite differences, and the model-building errors.
+#include "gtc/dynamics.hpp"
+#include "gtc/errors.hpp"
+#include "test_arms.hpp"
+
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <random>
+
+namespace {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+int trials() {
+  const char* env = std::getenv("GTC_TEST_TRIALS");
+  return env ? std::atoi(env) : 50;
+}
+
+VectorXd randomVector(std::mt19937& gen, int n, double scale) {
+  std::uniform_real_distribution<double> d(-scale, scale);
+  VectorXd v(n);
+  for (int i = 0; i < n; ++i) v[i] = d(gen);
+  return v;
+}
+
+VectorXd randomConfiguration(std::mt19937& gen, const gtc::Robot& robot) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  VectorXd q(robot.nv());
+  for (int i = 0; i < robot.nv(); ++i) {
+    const double lo = std::isfinite(robot.positionLower()[i]) ? robot.positionLower()[i] : -M_PI;
+    const double hi = std::isfinite(robot.positionUpper()[i]) ? robot.positionUpper()[i] : M_PI;
+    q[i] = lo + u(gen) * (hi - lo);
+  }
+  return q;
+}
+
+double relativeError(const VectorXd& a, const VectorXd& b) {
+  return (a - b).norm() / std::max(1.0, b.norm());
+}
+
+TEST(PassivityTorque, EqualsMassCoriolisGravityFromPinocchio) {
+  std::mt19937 gen{7};
+  for (const gtc::Robot& robot : gtc_test::allArms()) {
+    const pinocchio::Model& model = robot.model();
+    pinocchio::Data ref(model);
+    gtc::Workspace ws(robot);
+    const int n = robot.nv();
+    for (int t = 0; t < trials(); ++t) {
+      const VectorXd q = randomConfiguration(gen, robot);
+      const VectorXd qd = randomVector(gen, n, 2.0);
+      const VectorXd vr = randomVector(gen, n, 2.0);
+      const VectorXd ar = randomVector(gen, n, 5.0);
+      // independent: M from CRBA, C from Pinocchio's Coriolis matrix, g
+      pinocchio::crba(model, ref, q);
+      ref.M.triangularView<Eigen::StrictlyLower>() = ref.M.transpose();
+      const MatrixXd C = pinocchio::computeCoriolisMatrix(model, ref, q, qd);
+      const VectorXd g = pinocchio::computeGeneralizedGravity(model, ref, q);
+      const VectorXd expected = ref.M * ar + C * vr + g;
+      VectorXd tau(n);
+      ASSERT_EQ(gtc::passivityTorque(robot, ws, q, qd, vr, ar, tau), gtc::Status::kOk);
+      EXPECT_LT(relativeError(tau, expected), 1e-10) << robot.name() << " trial " << t;
+    }
+  }
+}
+
+TEST(PassivityTorque, WithReferenceEqualToVelocityIsRnea) {
+  std::mt19937 gen{8};
+  for (const gtc::Robot& robot : gtc_test::allArms()) {
+    pinocchio::Data ref(robot.model());
+    gtc::Workspace ws(robot);
+    const int n = robot.nv();
+    for (int t = 0; t < trials(); ++t) {
+      const VectorXd q = randomConfiguration(gen, robot);
+      const VectorXd qd = randomVector(gen, n, 2.0);
+      const VectorXd a = randomVector(gen, n, 5.0);
+      const VectorXd expected = pinocchio::rnea(robot.model(), ref, q, qd, a);
+      VectorXd tau(n);
+      ASSERT_EQ(gtc::passivityTorque(robot, ws, q, qd, qd, a, tau), gtc::Status::kOk);
+      EXPECT_LT(relativeError(tau, expected), 1e-12) << robot.name();
+    }
+  }
+}
+
+TEST(CoriolisMatrix, MdotMinusTwoCIsSkewSymmetric) {
+  std::mt19937 gen{9};
+  for (const gtc::Robot& robot : gtc_test::allArms()) {
+    gtc::Workspace ws(robot);
+    const int n = robot.nv();
+    for (int t = 0; t < 10; ++t) {
+      const VectorXd q = randomConfiguration(gen, robot);
+      const VectorXd qd = randomVector(gen, n, 1.0);
+      // M_dot by central differences along q(t) = q + t qd; error O(h^2)
+      const double h = 1e-5;
+      MatrixXd Mp(n, n), Mm(n, n), C(n, n);
+      gtc::massMatrix(robot, ws, q + h * qd, Mp);
+      gtc::massMatrix(robot, ws, q - h * qd, Mm);
+      gtc::coriolisMatrix(robot, ws, q, qd, C);
+      const MatrixXd N = (Mp - Mm) / (2 * h) - 2 * C;
+      const double scale = std::max(1.0, C.norm());
+      EXPECT_LT((N + N.transpose()).norm() / scale, 1e-7) << robot.name();
+      // and the finite difference is not trivially zero
+      EXPECT_GT(((Mp - Mm) / (2 * h)).norm(), 1e-6) << robot.name();
+    }
+  }
+}
+
+TEST(Robot, ContinuousJointIsAnAngleCoordinate) {
+  const gtc::Robot robot = gtc_test::threeJoint();
+  EXPECT_EQ(robot.nq(), 3);
+  EXPECT_EQ(robot.nv(), 3);
+  EXPECT_EQ(robot.jointKinds()[0], gtc::JointKind::kContinuous);
+  EXPECT_EQ(robot.jointKinds()[2], gtc::JointKind::kPrismatic);
+  EXPECT_TRUE(std::isinf(robot.positionUpper()[0]));
+  EXPECT_DOUBLE_EQ(robot.torqueLimit()[1], 40.0);
+  EXPECT_NEAR(robot.totalMass(), 4.3, 1e-12);
+}
+
+TEST(Robot, LockedJointsAndFrames) {
+  const gtc::Robot robot = gtc_test::panda();
+  EXPECT_EQ(robot.nv(), 7);
+  EXPECT_EQ(robot.eeFrameName(), "panda_hand_tcp");
+  EXPECT_EQ(gtc_test::ur5().eeFrameName(), "wrist_3_link");
+}
+
+void expectThrowContaining(const std::function<void()>& f, const std::string& text) {
+  try {
+    f();
+    ADD_FAILURE() << "no exception, expected one containing: " << text;
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find(text), std::string::npos) << e.what();
+  }
+}
+
+TEST(Robot, ErrorsNameTheProblem) {
+  expectThrowContaining([] { gtc::Robot::fromUrdfFile("/no/such/arm.urdf"); }, "/no/such/arm.urdf");
+  expectThrowContaining([] { gtc::Robot::fromUrdfString("<robot name='x'><link name='a'>"); },
+                        "malformed XML");
+  std::string floating = gtc_test::kThreeJointUrdf;
+  floating.replace(floating.find("type=\"continuous\""), 17, "type=\"floating\"");
+  expectThrowContaining([&] { gtc::Robot::fromUrdfString(floating); }, "joint 'j1' is floating");
+  std::string planar = gtc_test::kThreeJointUrdf;
+  planar.replace(planar.find("type=\"prismatic\""), 16, "type=\"planar\"");
+  expectThrowContaining([&] { gtc::Robot::fromUrdfString(planar); }, "'j3' has type 'planar'");
+  gtc::RobotOptions bad_frame;
+  bad_frame.ee_frame = "gripper";
+  expectThrowContaining([&] { gtc::Robot::fromUrdfString(gtc_test::kThreeJointUrdf, bad_frame); },
+                        "no frame named 'gripper'");
+  gtc::RobotOptions bad_lock;
+  bad_lock.locked_joints = {"j9"};
+  expectThrowContaining([&] { gtc::Robot::fromUrdfString(gtc_test::kThreeJointUrdf, bad_lock); },
+                        "no movable joint named 'j9'");
+}
+
+TEST(Dynamics, StatusOnBadInput) {
+  const gtc::Robot robot = gtc_test::threeJoint();
+  gtc::Workspace ws(robot);
+  VectorXd q = VectorXd::Zero(3), tau = VectorXd::Ones(3);
+  EXPECT_EQ(gtc::passivityTorque(robot, ws, VectorXd::Zero(2), q, q, q, tau),
+            gtc::Status::kInvalidSize);
+  EXPECT_EQ(tau, VectorXd::Ones(3));  // untouched
+  q[1] = std::nan("");
+  EXPECT_EQ(gtc::passivityTorque(robot, ws, q, q, q, q, tau), gtc::Status::kNonFinite);
+  EXPECT_EQ(tau, VectorXd::Zero(3));
+  expectThrowContaining(
+      [&] { gtc::checked::passivityTorque(robot, ws, VectorXd::Zero(3), q, q, q, tau); },
+      "qd[1]: expected a finite value, got nan");
+  expectThrowContaining(
+      [&] { gtc::checked::gravity(robot, ws, VectorXd::Zero(4), tau); },
+      "q: expected shape (3,), got (4,)");
+}
+
+}  // namespace

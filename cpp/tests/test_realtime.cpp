@@ -1,0 +1,145 @@
+// Real-time properties: the compute calls are noexcept and allocate nothing
+// on the heap after construction. Every malloc in the process (ours,
+// Eigen's, Pinocchio's, operator new) goes through the counting wrappers
+// below while a guard is armed.
+#include "gtc/dynamics.hpp"
+#include "test_arms.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <malloc.h>
+
+extern "C" {
+void* __libc_malloc(size_t);
+void* __libc_calloc(size_t, size_t);
+void* __libc_realloc(void*, size_t);
+void* __libc_memalign(size_t, size_t);
+}
+
+namespace {
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_allocations{0};
+void count() {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
+}
+}  // namespace
+
+extern "C" {
+void* malloc(size_t n) {
+  count();
+  return __libc_malloc(n);
+}
+void* calloc(size_t k, size_t n) {
+  count();
+  return __libc_calloc(k, n);
+}
+void* realloc(void* p, size_t n) {
+  count();
+  return __libc_realloc(p, n);
+}
+void* memalign(size_t a, size_t n) {
+  count();
+  return __libc_memalign(a, n);
+}
+void* aligned_alloc(size_t a, size_t n) {
+  count();
+  return __libc_memalign(a, n);
+}
+int posix_memalign(void** p, size_t a, size_t n) {
+  count();
+  *p = __libc_memalign(a, n);
+  return *p ? 0 : 12;
+}
+}
+
+namespace {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+// counts heap allocations while alive
+class AllocationGuard {
+ public:
+  AllocationGuard() {
+    g_allocations = 0;
+    g_counting = true;
+  }
+  ~AllocationGuard() { g_counting = false; }
+  long count() const { return g_allocations.load(); }
+};
+
+TEST(RealTime, TheCountingGuardSeesAnAllocation) {
+  AllocationGuard guard;
+  VectorXd* v = new VectorXd(100);
+  const long seen = guard.count();
+  delete v;
+  EXPECT_GE(seen, 2);  // the object and its coefficients
+}
+
+// noexcept is part of a function's type in C++17: check the functions
+// themselves, not a call expression (argument conversions are not theirs)
+template <typename R, typename... A>
+constexpr bool isNoexcept(R (*)(A...) noexcept) {
+  return true;
+}
+template <typename R, typename... A>
+constexpr bool isNoexcept(R (*)(A...)) {
+  return false;
+}
+
+TEST(RealTime, ComputeCallsAreNoexcept) {
+  static_assert(isNoexcept(&gtc::passivityTorque));
+  static_assert(isNoexcept(&gtc::inverseDynamics));
+  static_assert(isNoexcept(&gtc::massMatrix));
+  static_assert(isNoexcept(&gtc::coriolisMatrix));
+  static_assert(isNoexcept(&gtc::gravity));
+  static_assert(isNoexcept(&gtc::frameJacobian));
+  static_assert(isNoexcept(&gtc::frameJdotQd));
+  // and the check sees the difference
+  static_assert(!isNoexcept(&gtc::checked::passivityTorque));
+  SUCCEED();
+}
+
+TEST(RealTime, NoHeapAllocationOver10000Calls) {
+  for (const gtc::Robot& robot : gtc_test::allArms()) {
+    const int n = robot.nv();
+    gtc::Workspace ws(robot);
+    VectorXd q = VectorXd::Constant(n, 0.1), qd = VectorXd::Constant(n, 0.2);
+    VectorXd vr = VectorXd::Constant(n, -0.3), ar = VectorXd::Constant(n, 0.4), tau(n);
+    MatrixXd M(n, n), C(n, n), J(6, n);
+    Eigen::Matrix<double, 6, 1> jdot_qd;
+    const auto frame = robot.eeFrame();
+    auto all_calls = [&](int k) {
+      q[k % n] += 1e-4;  // a new state each call
+      int bad = 0;
+      bad += gtc::passivityTorque(robot, ws, q, qd, vr, ar, tau) != gtc::Status::kOk;
+      bad += gtc::inverseDynamics(robot, ws, q, qd, ar, tau) != gtc::Status::kOk;
+      bad += gtc::massMatrix(robot, ws, q, M) != gtc::Status::kOk;
+      bad += gtc::coriolisMatrix(robot, ws, q, qd, C) != gtc::Status::kOk;
+      bad += gtc::gravity(robot, ws, q, tau) != gtc::Status::kOk;
+      bad += gtc::frameJacobian(robot, ws, q, frame, pinocchio::LOCAL_WORLD_ALIGNED, J) !=
+             gtc::Status::kOk;
+      bad += gtc::frameJdotQd(robot, ws, q, qd, frame, pinocchio::LOCAL_WORLD_ALIGNED,
+                              jdot_qd) != gtc::Status::kOk;
+      // the error paths too
+      q[0] = std::nan("");
+      bad += gtc::passivityTorque(robot, ws, q, qd, vr, ar, tau) != gtc::Status::kNonFinite;
+      q[0] = 0.1;
+      return bad;
+    };
+    all_calls(0);  // warm up
+    long allocations = 0;
+    int bad = 0;
+    {
+      AllocationGuard guard;
+      for (int k = 0; k < 10000; ++k) bad += all_calls(k);
+      allocations = guard.count();
+    }
+    EXPECT_EQ(bad, 0) << robot.name();
+    EXPECT_EQ(allocations, 0) << robot.name();
+  }
+}
+
+}  // namespace

@@ -1,0 +1,17 @@
+"""gtc: passivity-based trajectory tracking for torque-controlled robot arms.
+
+The Generalized robot Tracking Controller (GTC) and its corner cases PD+ and
+Slotine-Li, on a real-time-safe C++ core (Pinocchio) with this Python API.
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+from ._core import ModelError
+from .robot import Robot
+
+try:
+    __version__ = version("gtc")
+except PackageNotFoundError:  # running from a source tree without install
+    __version__ = "0+unknown"
+
+__all__ = ["ModelError", "Robot", "__version__"]

@@ -1,0 +1,247 @@
+"""gtc.Robot: an immutable arm model with its dynamics terms.
+
+    robot = gtc.Robot.lwr4plus()                 # built-in KUKA LWR IV+
+    robot = gtc.Robot.from_urdf("arm.urdf", locked_joints=["finger"])
+    M = robot.mass_matrix(q)                     # (nv, nv)
+    tau = robot.passivity_torque(q, qd, qd_ref, qdd_ref)
+
+All arrays are numpy float64: a state is (nv,), a matrix (nv, nv), a frame
+Jacobian (6, nv) with rows (linear; angular). Units SI, angles in rad.
+A Robot holds one preallocated workspace, so calls are cheap but one Robot
+must not be used from two threads at once.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Optional, Sequence
+
+import numpy as np
+
+from . import _checks, _core
+from .robots import examples as _examples
+from .robots import lwr4plus as _lwr4plus
+
+_REFERENCES = ("local_world_aligned", "world", "local")
+
+
+class Robot:
+    """A fixed-base arm: model, limits and dynamics (see module docstring)."""
+
+    def __init__(self, core: _core.Robot, source: str):
+        self._core = core
+        self._ws = _core.Workspace(core)
+        self._source = source
+        self._nv = core.nv
+
+    # construction -----------------------------------------------------------
+
+    @classmethod
+    def from_urdf(
+        cls,
+        urdf: str | os.PathLike,
+        *,
+        locked_joints: Sequence[str] = (),
+        locked_positions: Optional[Sequence[float]] = None,
+        ee_frame: Optional[str] = None,
+        armature=None,
+    ) -> "Robot":
+        """Build a robot from a URDF file path or an XML string.
+
+        urdf: a path, or a string starting with '<' (the XML itself).
+        locked_joints: joints removed from the model, held at locked_positions
+            (one value per locked joint [rad or m]; default 0).
+        ee_frame: the end-effector frame; default: the link of the last joint.
+        armature: reflected rotor inertia per joint [kg m^2], (nv,) or scalar;
+            added to the diagonal of M(q). Default 0.
+
+        Continuous joints become angle coordinates (nq = nv). Raises
+        FileNotFoundError, gtc.ModelError (bad XML, floating base, unsupported
+        joint, unknown joint or frame name) or ValueError (bad numbers).
+        """
+        locked_joints = [str(j) for j in locked_joints]
+        positions = [] if locked_positions is None else [float(v) for v in locked_positions]
+        is_xml = isinstance(urdf, str) and urdf.lstrip().startswith("<")
+        if not is_xml and not isinstance(urdf, (str, os.PathLike)):
+            raise ValueError(f"urdf: expected a file path or an XML string, got {type(urdf).__name__}")
+        if armature is None:
+            a = np.zeros(0)
+        else:
+            try:
+                a = np.atleast_1d(np.asarray(armature, dtype=np.float64))
+            except (TypeError, ValueError) as e:
+                raise ValueError(f"armature: expected numbers [kg m^2], got {armature!r}") from e
+            if a.ndim != 1:
+                raise ValueError(f"armature: expected a scalar or shape (nv,), got {a.shape}")
+        build = _core.Robot.from_urdf_string if is_xml else _core.Robot.from_urdf_file
+        core = build(urdf if is_xml else os.fspath(urdf), locked_joints, positions, ee_frame or "", a)
+        return cls(core, "URDF string" if is_xml else os.fspath(urdf))
+
+    @classmethod
+    def lwr4plus(cls, inertia: str = "identified", *, armature=None) -> "Robot":
+        """The built-in KUKA LWR IV+ (7 revolute joints).
+
+        inertia: "identified" (default): the Gaz, Flacco & De Luca 2016 set,
+            the model a controller on the real robot uses (it reproduces KUKA's
+            FRI model; several of its link tensors are not physically valid);
+            "cad": the physically valid ISIR CAD set, what a physics engine
+            needs (e.g. as a simulated plant).
+        armature: reflected rotor inertia per joint [kg m^2] (none by default:
+            the identified model does not contain it).
+        Sources: gtc.robots.lwr4plus.SOURCES.
+        """
+        robot = cls.from_urdf(_lwr4plus.urdf(inertia), armature=armature)
+        robot._source = f"built-in KUKA LWR IV+ ({inertia} inertial set)"
+        return robot
+
+    @classmethod
+    def example(cls, name: str, *, armature=None) -> "Robot":
+        """An arm from the example-robot-data wheel, e.g. "panda" (fingers
+        locked), "ur5", "kinova"; gtc.robots.examples.NAMES lists them."""
+        spec = _examples.spec(name)
+        robot = cls.from_urdf(
+            spec.path(),
+            locked_joints=spec.locked_joints,
+            ee_frame=spec.ee_frame,
+            armature=armature,
+        )
+        robot._source = f"example-robot-data: {spec.relative_path}"
+        return robot
+
+    # model ------------------------------------------------------------------
+
+    @property
+    def name(self) -> str:
+        return self._core.name
+
+    @property
+    def source(self) -> str:
+        """Where the model came from (file, string, built-in)."""
+        return self._source
+
+    @property
+    def nv(self) -> int:
+        """Number of joint coordinates (nq = nv)."""
+        return self._nv
+
+    @property
+    def nq(self) -> int:
+        return self._core.nq
+
+    @property
+    def joint_names(self) -> list[str]:
+        return list(self._core.joint_names)
+
+    @property
+    def joint_kinds(self) -> list[str]:
+        """"revolute", "continuous" or "prismatic", per joint."""
+        return list(self._core.joint_kinds)
+
+    @property
+    def position_lower(self) -> np.ndarray:
+        """(nv,) lower position limits [rad or m]; -inf for continuous joints."""
+        return self._core.position_lower
+
+    @property
+    def position_upper(self) -> np.ndarray:
+        """(nv,) upper position limits [rad or m]; +inf for continuous joints."""
+        return self._core.position_upper
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        """(nv,) velocity limits [rad/s or m/s]."""
+        return self._core.velocity_limit
+
+    @property
+    def torque_limit(self) -> np.ndarray:
+        """(nv,) torque limits [Nm or N]."""
+        return self._core.torque_limit
+
+    @property
+    def armature(self) -> np.ndarray:
+        """(nv,) reflected rotor inertia [kg m^2] on the diagonal of M."""
+        return self._core.armature
+
+    @property
+    def total_mass(self) -> float:
+        """Sum of all link masses [kg], the fixed base included."""
+        return self._core.total_mass
+
+    @property
+    def ee_frame(self) -> str:
+        """Name of the end-effector frame."""
+        return self._core.ee_frame
+
+    @property
+    def frame_names(self) -> list[str]:
+        return list(self._core.frame_names)
+
+    def frame_id(self, name: str) -> int:
+        """Index of a frame; gtc.ModelError if there is none of that name."""
+        return self._core.frame_id(name)
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, nv={self.nv}, source={self._source!r})"
+
+    # dynamics ---------------------------------------------------------------
+
+    def _v(self, name, x):
+        return _checks.vector(name, x, self._nv)
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """M(q) [kg m^2], (nv, nv), symmetric positive definite."""
+        return _core.mass_matrix(self._core, self._ws, self._v("q", q))
+
+    def coriolis_matrix(self, q, qd) -> np.ndarray:
+        """C(q, qd), (nv, nv), Christoffel form: M_dot - 2C is skew-symmetric."""
+        return _core.coriolis_matrix(self._core, self._ws, self._v("q", q), self._v("qd", qd))
+
+    def gravity(self, q) -> np.ndarray:
+        """g(q) [Nm], (nv,)."""
+        return _core.gravity(self._core, self._ws, self._v("q", q))
+
+    def inverse_dynamics(self, q, qd, qdd, *, out: Optional[np.ndarray] = None) -> np.ndarray:
+        """M(q) qdd + C(q, qd) qd + g(q) [Nm], (nv,) (Pinocchio's RNEA)."""
+        return _core.inverse_dynamics(
+            self._core, self._ws, self._v("q", q), self._v("qd", qd), self._v("qdd", qdd), out
+        )
+
+    def passivity_torque(self, q, qd, qd_ref, qdd_ref, *, out: Optional[np.ndarray] = None) -> np.ndarray:
+        """M(q) qdd_ref + C(q, qd) qd_ref + g(q) [Nm], (nv,), in one recursive
+        pass without forming M or C. out: optional (nv,) float64 array to fill."""
+        return _core.passivity_torque(
+            self._core,
+            self._ws,
+            self._v("q", q),
+            self._v("qd", qd),
+            self._v("qd_ref", qd_ref),
+            self._v("qdd_ref", qdd_ref),
+            out,
+        )
+
+    def _frame(self, frame) -> int:
+        if frame is None:
+            return self._core.ee_frame_id
+        if isinstance(frame, str):
+            return self._core.frame_id(frame)
+        return int(frame)
+
+    def frame_jacobian(self, q, frame=None, reference: str = "local_world_aligned") -> np.ndarray:
+        """J(q) of a frame (name or index; default the end effector), (6, nv),
+        rows (linear; angular), in `reference`: "local_world_aligned"
+        (default), "world" or "local"."""
+        return _core.frame_jacobian(self._core, self._ws, self._v("q", q), self._frame(frame), reference)
+
+    def frame_jdot_qd(self, q, qd, frame=None, reference: str = "local_world_aligned") -> np.ndarray:
+        """J_dot(q, qd) qd of a frame, (6,): the frame acceleration at qdd = 0
+        in `reference` (see frame_jacobian)."""
+        return _core.frame_jdot_qd(
+            self._core, self._ws, self._v("q", q), self._v("qd", qd), self._frame(frame), reference
+        )
+
+    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
+        """A configuration drawn uniformly inside the position limits (continuous
+        joints in [-pi, pi)), from the given generator."""
+        lo = np.where(np.isfinite(self.position_lower), self.position_lower, -np.pi)
+        hi = np.where(np.isfinite(self.position_upper), self.position_upper, np.pi)
+        return rng.uniform(lo, hi)

@@ -1,0 +1,1 @@
+"""Built-in robot models (URDF strings generated from sourced parameter tables)."""
