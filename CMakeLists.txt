@@ -52,6 +52,10 @@ if(GTC_BUILD_PYTHON)
   # the installed extension (site-packages/gtc/) finds libpinocchio in the wheel's prefix
   set_target_properties(_core PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib")
   install(TARGETS _core LIBRARY DESTINATION gtc)
+  # typed stubs for the extension (the package ships py.typed)
+  nanobind_add_stub(_core_stub MODULE _core OUTPUT _core.pyi
+    PYTHON_PATH $<TARGET_FILE_DIR:_core> DEPENDS _core)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/_core.pyi DESTINATION gtc)
 endif()
 
 if(GTC_BUILD_TESTS)
