@@ -1,6 +1,7 @@
 // gtc._core: a thin binding of the C++ core, one-to-one with it.
 // numpy float64 in and out; shapes are checked in C++ (gtc::checked) and
 // reported as ValueError naming the argument.
+#include "gtc/controller.hpp"
 #include "gtc/dynamics.hpp"
 #include "gtc/errors.hpp"
 #include "gtc/robot.hpp"
@@ -68,6 +69,20 @@ nb::object vectorResult(int n, const OptOut& out, F&& f) {
   Vector result(n);
   f(result);
   return nb::cast(std::move(result));
+}
+
+gtc::Gains makeGains(const Vector& K, const Vector& Omega, int form, const Vector& h_diag,
+                     const Matrix& h_full, double alpha, double beta) {
+  gtc::Gains g;
+  g.K = K;
+  g.Omega = Omega;
+  switch (form) {
+    case 0: g.H = gtc::Damping::diag(h_diag); break;
+    case 1: g.H = gtc::Damping::matrix(h_full); break;
+    case 2: g.H = gtc::Damping::inertiaScaled(alpha, beta); break;
+    default: throw std::invalid_argument("form: expected 0, 1 or 2, got " + std::to_string(form));
+  }
+  return g;
 }
 
 }  // namespace
@@ -201,8 +216,66 @@ NB_MODULE(_core, m) {
                                              {"coriolis_matrix", t.coriolis_matrix},
                                              {"gravity", t.gravity},
                                              {"rnea", t.rnea},
-                                             {"passivity_torque", t.passivity_torque}};
+                                             {"passivity_torque", t.passivity_torque},
+                                             {"gtc_torque", t.gtc_torque}};
       },
       "robot"_a, "calls"_a, "samples"_a, "seed"_a = 0, nb::call_guard<nb::gil_scoped_release>(),
       "median time of one C++ call [ns] per dynamics function");
+
+  // controllers
+  nb::class_<gtc::TrackingController>(m, "TrackingController")
+      .def(
+          "__init__",
+          [](gtc::TrackingController* self, const gtc::Robot& robot, const Vector& K,
+             const Vector& Omega, int form, const Vector& h_diag, const Matrix& h_full,
+             double alpha, double beta, bool allow_uncertified) {
+            new (self) gtc::TrackingController(
+                robot, makeGains(K, Omega, form, h_diag, h_full, alpha, beta), allow_uncertified);
+          },
+          "robot"_a, "K"_a, "Omega"_a, "form"_a, "h_diag"_a, "h_full"_a, "alpha"_a, "beta"_a,
+          "allow_uncertified"_a, nb::keep_alive<1, 2>())
+      .def(
+          "torque",
+          [](gtc::TrackingController& c, const In& q, const In& qd, const In& q_des,
+             const In& qd_des, const In& qdd_des, bool with_internals, OptOut out) {
+            const int n = c.robot().nv();
+            gtc::check::vector("q", q, n);
+            gtc::check::vector("qd", qd, n);
+            gtc::check::vector("q_des", q_des, n);
+            gtc::check::vector("qd_des", qd_des, n);
+            gtc::check::vector("qdd_des", qdd_des, n);
+            return vectorResult(n, out, [&](gtc::VectorOut tau) {
+              c.torque(q, qd, q_des, qd_des, qdd_des, tau, with_internals);
+            });
+          },
+          "q"_a, "qd"_a, "q_des"_a, "qd_des"_a, "qdd_des"_a, "with_internals"_a = false,
+          "out"_a = nb::none())
+      .def("set_gains",
+           [](gtc::TrackingController& c, const Vector& K, const Vector& Omega, int form,
+              const Vector& h_diag, const Matrix& h_full, double alpha, double beta) {
+             const gtc::GainCheck r =
+                 c.setGains(makeGains(K, Omega, form, h_diag, h_full, alpha, beta));
+             if (r.status != gtc::Status::kOk) throw std::invalid_argument(r.message());
+           })
+      .def("set_beta",
+           [](gtc::TrackingController& c, double beta) {
+             if (c.setBeta(beta) != gtc::Status::kOk)
+               throw std::invalid_argument(
+                   "beta: expected a finite value >= 0 with H = (alpha + beta) M, got " +
+                   std::to_string(beta));
+           })
+      .def_prop_ro("certificate",
+                   [](const gtc::TrackingController& c) { return gtc::toString(c.certificate()); })
+      .def_prop_ro("internals", [](const gtc::TrackingController& c) {
+        const gtc::Internals& i = c.internals();
+        nb::dict d;
+        d["q_err"] = Vector(i.q_err);
+        d["qd_err"] = Vector(i.qd_err);
+        d["s"] = Vector(i.s);
+        d["qd_ref"] = Vector(i.qd_ref);
+        d["qdd_ref"] = Vector(i.qdd_ref);
+        d["V"] = i.V;
+        d["V_star"] = i.V_star_defined ? nb::cast(i.V_star) : nb::none();
+        return d;
+      });
 }

@@ -1,5 +1,6 @@
 #include "gtc/timing.hpp"
 
+#include "gtc/controller.hpp"
 #include "gtc/dynamics.hpp"
 
 #include <algorithm>
@@ -52,6 +53,11 @@ DynamicsTiming timeDynamics(const Robot& robot, int calls, int samples, std::uin
   r.rnea = medianNs(calls, samples, [&] { inverseDynamics(robot, ws, q, qd, qdd, tau); });
   r.passivity_torque =
       medianNs(calls, samples, [&] { passivityTorque(robot, ws, q, qd, qd_ref, qdd, tau); });
+  gtc::TrackingController ctrl(robot, {Eigen::VectorXd::Constant(n, 100.0),
+                                       Eigen::VectorXd::Constant(n, 30.0),
+                                       Damping::diag(Eigen::VectorXd::Constant(n, 10.0))});
+  const Eigen::VectorXd q_des = q + 0.01 * qd, qd_des = qd_ref;
+  r.gtc_torque = medianNs(calls, samples, [&] { ctrl.torque(q, qd, q_des, qd_des, qdd, tau); });
   return r;
 }
 

@@ -2,6 +2,7 @@
 // on the heap after construction. Every malloc in the process (ours,
 // Eigen's, Pinocchio's, operator new) goes through the counting wrappers
 // below while a guard is armed.
+#include "gtc/controller.hpp"
 #include "gtc/dynamics.hpp"
 #include "test_arms.hpp"
 
@@ -97,6 +98,7 @@ TEST(RealTime, ComputeCallsAreNoexcept) {
   static_assert(isNoexcept(&gtc::gravity));
   static_assert(isNoexcept(&gtc::frameJacobian));
   static_assert(isNoexcept(&gtc::frameJdotQd));
+  static_assert(noexcept(std::declval<gtc::TrackingController&>().setBeta(1.0)));
   // and the check sees the difference
   static_assert(!isNoexcept(&gtc::checked::passivityTorque));
   SUCCEED();
@@ -140,6 +142,63 @@ TEST(RealTime, NoHeapAllocationOver10000Calls) {
     EXPECT_EQ(bad, 0) << robot.name();
     EXPECT_EQ(allocations, 0) << robot.name();
   }
+}
+
+TEST(RealTime, ControllerTicksAndGainChangesAllocateNothing) {
+  for (const gtc::Robot& robot : gtc_test::allArms()) {
+    const int n = robot.nv();
+    gtc::Gains diag{VectorXd::Constant(n, 500.0), VectorXd::Constant(n, 30.0),
+                    gtc::Damping::diag(VectorXd::Constant(n, 10.0))};
+    gtc::Gains full = diag;
+    full.H = gtc::Damping::matrix(MatrixXd::Identity(n, n) * 8.0 + MatrixXd::Constant(n, n, 0.5));
+    gtc::Gains scaled = diag;
+    scaled.H = gtc::Damping::inertiaScaled(20.0, 1.0);
+    gtc::TrackingController ctrl(robot, diag);
+    VectorXd q = VectorXd::Constant(n, 0.1), qd = VectorXd::Constant(n, 0.2);
+    VectorXd q_des = VectorXd::Zero(n), qd_des = VectorXd::Zero(n), qdd_des = VectorXd::Zero(n);
+    VectorXd tau(n);
+    int bad = 0;
+    auto tick = [&](int k) {
+      q[k % n] += 1e-4;
+      const gtc::Gains& g = k % 3 == 0 ? diag : (k % 3 == 1 ? full : scaled);
+      bad += ctrl.setGains(g).status != gtc::Status::kOk;
+      bad += ctrl.torque(q, qd, q_des, qd_des, qdd_des, tau, k % 2 == 0) != gtc::Status::kOk;
+    };
+    for (int k = 0; k < 3; ++k) tick(k);  // warm up every form
+    long allocations = 0;
+    {
+      AllocationGuard guard;
+      for (int k = 0; k < 10000; ++k) tick(k);
+      allocations = guard.count();
+    }
+    EXPECT_EQ(bad, 0) << robot.name();
+    EXPECT_EQ(allocations, 0) << robot.name();
+  }
+}
+
+TEST(RealTime, NonFiniteStateGivesGravityCompensation) {
+  const gtc::Robot robot = gtc_test::panda();
+  const int n = robot.nv();
+  gtc::TrackingController ctrl(robot, {VectorXd::Constant(n, 100.0), VectorXd::Constant(n, 30.0),
+                                       gtc::Damping::diag(VectorXd::Constant(n, 10.0))});
+  gtc::Workspace ws(robot);
+  VectorXd q = VectorXd::Constant(n, 0.3), z = VectorXd::Zero(n), tau(n), g(n);
+  VectorXd bad = z;
+  bad[2] = std::nan("");
+  EXPECT_EQ(ctrl.torque(q, bad, z, z, z, tau), gtc::Status::kNonFinite);
+  gtc::gravity(robot, ws, q, g);
+  EXPECT_LT((tau - g).norm(), 1e-12);
+  EXPECT_GT(g.norm(), 1.0);
+  EXPECT_EQ(ctrl.torque(bad, z, z, z, z, tau), gtc::Status::kNonFinite);
+  EXPECT_EQ(tau, VectorXd::Zero(n));
+  // a refused gain change leaves the controller as it was
+  gtc::Gains wrong{VectorXd::Constant(n, -1e6), VectorXd::Constant(n, 30.0),
+                   gtc::Damping::diag(VectorXd::Constant(n, 10.0))};
+  const gtc::GainCheck c = ctrl.setGains(wrong);
+  EXPECT_EQ(c.status, gtc::Status::kInvalidGains);
+  EXPECT_EQ(c.joint, 0);
+  EXPECT_EQ(ctrl.certificate(), gtc::Certificate::kProposition1);
+  EXPECT_EQ(ctrl.setBeta(1.0), gtc::Status::kInvalidGains);  // H is not inertia-scaled
 }
 
 }  // namespace

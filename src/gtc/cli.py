@@ -42,8 +42,10 @@ def _time_call(f, repetitions: int) -> float:
 
 def _info(args) -> int:
     from . import _core
+    from .control import GTC
 
     robot = _load_robot(args)
+    ctrl = GTC(robot, K=100.0, Omega=30.0, H=10.0)
     rng = np.random.default_rng(0)
     q = robot.random_configuration(rng)
     qd = rng.uniform(-1, 1, robot.nv)
@@ -54,6 +56,7 @@ def _info(args) -> int:
         "gravity": lambda: robot.gravity(q),
         "inverse_dynamics (RNEA)": lambda: robot.inverse_dynamics(q, qd, a),
         "passivity_torque": lambda: robot.passivity_torque(q, qd, qd, a),
+        "GTC torque (12)": lambda: ctrl.torque(q, qd, q + 0.01 * qd, qd, a),
     }
     python_us = {k: _time_call(f, args.repetitions) for k, f in calls.items()}
     cpp_ns = _core.time_dynamics(robot._core, 2000, args.repetitions)
@@ -107,10 +110,11 @@ def _info(args) -> int:
     print()
     print("  dynamics call timing (median; random state; one core)")
     print(f"  {'call':<26}{'C++ [us]':>10}{'Python [us]':>13}")
-    cpp_keys = ["mass_matrix", "coriolis_matrix", "gravity", "rnea", "passivity_torque"]
+    cpp_keys = ["mass_matrix", "coriolis_matrix", "gravity", "rnea", "passivity_torque", "gtc_torque"]
     for (label, py), key in zip(python_us.items(), cpp_keys):
         print(f"  {label:<26}{cpp_ns[key] / 1000:>10.2f}{py:>13.2f}")
     print(f"  passivity_torque / rnea in C++: {cpp_ns['passivity_torque'] / cpp_ns['rnea']:.2f}")
+    print(f"  GTC torque / rnea in C++:       {cpp_ns['gtc_torque'] / cpp_ns['rnea']:.2f}")
     return 0
 
 

@@ -10,6 +10,7 @@ enum class Status : int {
   kInvalidSize = 1,  // an input or output has the wrong size; outputs untouched
   kNonFinite = 2,    // an input holds NaN or inf; outputs set to zero
   kInvalidFrame = 3, // a frame index is out of range; outputs untouched
+  kInvalidGains = 4, // gains violate a precondition; old gains kept
 };
 
 inline const char* toString(Status s) noexcept {
@@ -18,6 +19,7 @@ inline const char* toString(Status s) noexcept {
     case Status::kInvalidSize: return "invalid size";
     case Status::kNonFinite: return "non-finite input";
     case Status::kInvalidFrame: return "invalid frame";
+    case Status::kInvalidGains: return "invalid gains";
   }
   return "unknown status";
 }

@@ -16,6 +16,7 @@ struct DynamicsTiming {
   double gravity = 0;
   double rnea = 0;              // Pinocchio's RNEA, M qdd + C qd + g
   double passivity_torque = 0;  // M qdd_ref + C qd_ref + g, one pass
+  double gtc_torque = 0;        // one TrackingController::torque call (diagonal H)
 };
 
 DynamicsTiming timeDynamics(const Robot& robot, int calls, int samples, std::uint32_t seed = 0);

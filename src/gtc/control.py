@@ -1,0 +1,210 @@
+"""Joint-space tracking controllers: the GTC law (12) and its corner cases.
+
+    ctrl = gtc.GTC(robot, K=100 * H, Omega=30.0, H=H)       # vectors = diagonals
+    ctrl = gtc.PDPlus(robot, K=K, D=D)                      # Omega = 0   (eq. 3)
+    ctrl = gtc.SlotineLi(robot, Omega=30.0, H=H)            # K = 0       (eq. 6)
+    tau = ctrl.torque(q, qd, q_des, qd_des, qdd_des)
+    tau, internals = ctrl.torque_and_internals(q, qd, q_des, qd_des, qdd_des)
+
+Gains: K [Nm/rad] and Omega [1/s] are diagonals (a scalar broadcasts); H
+[Nms/rad] is a scalar or vector (diagonal), a symmetric positive definite
+(nv, nv) matrix, or InertiaScaled(alpha, beta) for H = (alpha + beta(t)) M(q)
+(eq. 27, Remark 5). The gains are checked once, at construction, and must
+satisfy one stability certificate (`ctrl.certificate`):
+
+    "proposition_1"     K > 0: V_GTC (15) decays, eq. (16)
+    "sliding_variable"  K >= 0 (Slotine-Li): s decays with V = s^T M s / 2 (Remark 2)
+    "gamma"             H constant diagonal, K = gamma H Omega with gamma > -1 (26)
+    "pd_plus"           Omega = 0, K > 0 (PD+, eq. 3)
+
+Anything else raises ValueError naming the condition and the joint, unless
+allow_uncertified=True (research use), in which case certificate is "none".
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Callable, Optional, Union
+
+import numpy as np
+
+from . import _checks, _core
+from .robot import Robot
+
+Beta = Union[float, Callable[[float], float]]
+
+
+@dataclass(frozen=True)
+class InertiaScaled:
+    """H = (alpha + beta(t)) M(q) (eq. 27, Remark 5): alpha > 0 [1/s], beta >= 0
+    a constant or a function of time t [s] -> beta [1/s]."""
+
+    alpha: float
+    beta: Beta = 0.0
+
+
+@dataclass(frozen=True)
+class Internals:
+    """What the law computed at one call, each (nv,) except the scalars."""
+
+    q_err: np.ndarray
+    qd_err: np.ndarray
+    s: np.ndarray
+    qd_ref: np.ndarray
+    qdd_ref: np.ndarray
+    V: float  # V_GTC = s^T M s / 2 + q_err^T K q_err / 2           (15)
+    V_star: Optional[float]  # V_GTC + q_err^T H Omega q_err, constant diagonal H only (23)
+
+
+def _diagonal(name: str, x, n: int) -> np.ndarray:
+    a = np.asarray(x, dtype=np.float64) if not isinstance(x, np.ndarray) else x.astype(np.float64)
+    if a.ndim == 0:
+        return np.full(n, float(a))
+    if a.shape != (n,):
+        raise ValueError(f"{name}: expected a scalar or shape ({n},) (the diagonal), got {a.shape}")
+    return a
+
+
+def _damping(name: str, H, n: int):
+    """H in the core's form: (form, diagonal, full, alpha, beta0, beta_function)."""
+    empty_v, empty_m = np.zeros(0), np.zeros((0, 0))
+    if isinstance(H, InertiaScaled):
+        beta_fn = H.beta if callable(H.beta) else None
+        beta0 = 0.0 if beta_fn else float(H.beta)
+        return 2, empty_v, empty_m, float(H.alpha), beta0, beta_fn
+    try:
+        a = np.asarray(H, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{name}: expected a scalar, (nv,), (nv, nv) or InertiaScaled, got {H!r}") from e
+    if a.ndim == 2:
+        if a.shape != (n, n):
+            raise ValueError(f"{name}: expected shape ({n}, {n}), got {a.shape}")
+        return 1, empty_v, np.ascontiguousarray(a), 0.0, 0.0, None
+    return 0, _diagonal(name, a, n), empty_m, 0.0, 0.0, None
+
+
+class GTC:
+    """The Generalized robot Tracking Controller, eq. (12) (see module docstring)."""
+
+    def __init__(self, robot: Robot, *, K, Omega, H, allow_uncertified: bool = False):
+        if not isinstance(robot, Robot):
+            raise ValueError(f"robot: expected a gtc.Robot, got {type(robot).__name__}")
+        self._robot = robot
+        n = robot.nv
+        self._K = _diagonal("K", K, n)
+        self._Omega = _diagonal("Omega", Omega, n)
+        self._H = H
+        form, hd, hf, alpha, beta0, self._beta_fn = _damping(self._h_name, H, n)
+        try:
+            self._core = _core.TrackingController(
+                robot._core, self._K, self._Omega, form, hd, hf, alpha, beta0, allow_uncertified
+            )
+        except ValueError as e:
+            raise ValueError(self._rename(str(e))) from None
+        if self.certificate == "none":
+            warnings.warn(
+                "these gains satisfy no stability certificate of the paper (allow_uncertified=True)",
+                stacklevel=2,
+            )
+
+    _h_name = "H"
+
+    def _rename(self, message: str) -> str:
+        return message
+
+    # gains -------------------------------------------------------------------
+
+    @property
+    def robot(self) -> Robot:
+        return self._robot
+
+    @property
+    def K(self) -> np.ndarray:
+        """(nv,) stiffness diagonal [Nm/rad]."""
+        return self._K.copy()
+
+    @property
+    def Omega(self) -> np.ndarray:
+        """(nv,) diagonal [1/s]."""
+        return self._Omega.copy()
+
+    @property
+    def H(self):
+        """The damping as given: (nv,), (nv, nv) or InertiaScaled."""
+        return self._H
+
+    @property
+    def certificate(self) -> str:
+        """Which stability certificate the gains satisfy (module docstring)."""
+        return self._core.certificate
+
+    def set_gains(self, *, K=None, Omega=None, H=None) -> None:
+        """Change gains between ticks (re-validated; on error nothing changes)."""
+        n = self._robot.nv
+        K_new = self._K if K is None else _diagonal("K", K, n)
+        Omega_new = self._Omega if Omega is None else _diagonal("Omega", Omega, n)
+        H_new = self._H if H is None else H
+        form, hd, hf, alpha, beta0, beta_fn = _damping(self._h_name, H_new, n)
+        try:
+            self._core.set_gains(K_new, Omega_new, form, hd, hf, alpha, beta0)
+        except ValueError as e:
+            raise ValueError(self._rename(str(e))) from None
+        self._K, self._Omega, self._H, self._beta_fn = K_new, Omega_new, H_new, beta_fn
+
+    # the law -----------------------------------------------------------------
+
+    def _call(self, q, qd, q_des, qd_des, qdd_des, t, with_internals, out):
+        if self._beta_fn is not None:
+            if t is None:
+                raise ValueError("t: required when beta is a function of time (InertiaScaled)")
+            self._core.set_beta(float(self._beta_fn(float(t))))
+        n = self._robot.nv
+        v = _checks.vector
+        return self._core.torque(
+            v("q", q, n), v("qd", qd, n), v("q_des", q_des, n), v("qd_des", qd_des, n),
+            v("qdd_des", qdd_des, n), with_internals, out,
+        )
+
+    def torque(self, q, qd, q_des, qd_des, qdd_des, *, t: Optional[float] = None, out=None) -> np.ndarray:
+        """The torque of eq. (12) [Nm], (nv,). t [s] is needed only when beta is a
+        function of time. out: optional (nv,) float64 array to fill."""
+        return self._call(q, qd, q_des, qd_des, qdd_des, t, False, out)
+
+    def torque_and_internals(self, q, qd, q_des, qd_des, qdd_des, *, t: Optional[float] = None):
+        """(tau, Internals): the torque and q_err, qd_err, s, qd_ref, qdd_ref, V, V*."""
+        tau = self._call(q, qd, q_des, qd_des, qdd_des, t, True, None)
+        return tau, Internals(**self._core.internals)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self._robot.name!r}, certificate={self.certificate!r})"
+
+
+class PDPlus(GTC):
+    """PD+ (eq. 3): tau = M qdd_des + C qd_des + g - K q_err - D qd_err, the GTC
+    with Omega = 0 and H = D."""
+
+    _h_name = "D"
+
+    def __init__(self, robot: Robot, *, K, D, allow_uncertified: bool = False):
+        super().__init__(robot, K=K, Omega=0.0, H=D, allow_uncertified=allow_uncertified)
+
+    def _rename(self, message: str) -> str:
+        return message.replace("H[", "D[").replace("H:", "D:") if message.startswith("H") else message
+
+    @property
+    def D(self):
+        return self._H
+
+    def set_gains(self, *, K=None, D=None) -> None:
+        super().set_gains(K=K, H=D)
+
+
+class SlotineLi(GTC):
+    """Slotine-Li (eq. 6): tau = M qdd_ref + C qd_ref + g - H s, the GTC with K = 0."""
+
+    def __init__(self, robot: Robot, *, Omega, H, allow_uncertified: bool = False):
+        super().__init__(robot, K=0.0, Omega=Omega, H=H, allow_uncertified=allow_uncertified)
+
+    def set_gains(self, *, Omega=None, H=None) -> None:
+        super().set_gains(Omega=Omega, H=H)
