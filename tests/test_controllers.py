@@ -275,3 +275,30 @@ def test_set_gains_revalidates_and_keeps_old_gains_on_error(lwr):
     assert ctrl.certificate == "sliding_variable"
     # K_eff = K + H Omega: the static torque at q_err = 0.1 is -(H Omega) q_err now
     np.testing.assert_allclose(ctrl.torque(**x) - lwr.gravity(x["q"]), -30 * H_EXP1 * 0.1, rtol=1e-12)
+
+
+# baselines -------------------------------------------------------------------
+
+
+def test_computed_torque_and_pd_gravity_equal_their_formulas(arm, rng):
+    n = arm.robot.nv
+    for _ in range(5):
+        x = random_case(arm, rng)
+        M, C, g = pin_terms(arm, x["q"], x["qd"])
+        q_err, qd_err = x["q"] - x["q_des"], x["qd"] - x["qd_des"]
+        Kp, Kd = rng.uniform(10, 900, n), rng.uniform(1, 60, n)
+        expected = M @ (x["qdd_des"] - Kd * qd_err - Kp * q_err) + C @ x["qd"] + g
+        assert rel(gtc.ComputedTorque(arm.robot, Kp=Kp, Kd=Kd).torque(**x), expected) < 1e-10
+        K, D = rng.uniform(10, 900, n), rng.uniform(1, 60, n)
+        assert rel(gtc.PDGravity(arm.robot, K=K, D=D).torque(**x), g - K * q_err - D * qd_err) < 1e-12
+
+
+def test_baseline_refusals(lwr):
+    with pytest.raises(ValueError, match=r"Kd\[2\]: expected a finite value > 0, got 0"):
+        gtc.ComputedTorque(lwr, Kp=100.0, Kd=np.where(np.arange(7) == 2, 0.0, 1.0))
+    with pytest.raises(ValueError, match=r"K: expected a scalar or shape \(7,\) \(the diagonal\), got \(2,\)"):
+        gtc.PDGravity(lwr, K=[1.0, 2.0], D=1.0)
+    ctrl = gtc.PDGravity(lwr, K=100.0, D=10.0)
+    z = np.zeros(7)
+    with pytest.raises(ValueError, match=r"q\[0\]: expected a finite value, got nan"):
+        ctrl.torque(np.full(7, np.nan), z, z, z, z)

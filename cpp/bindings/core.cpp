@@ -1,6 +1,7 @@
 // gtc._core: a thin binding of the C++ core, one-to-one with it.
 // numpy float64 in and out; shapes are checked in C++ (gtc::checked) and
 // reported as ValueError naming the argument.
+#include "gtc/baselines.hpp"
 #include "gtc/controller.hpp"
 #include "gtc/dynamics.hpp"
 #include "gtc/errors.hpp"
@@ -70,6 +71,11 @@ nb::object vectorResult(int n, const OptOut& out, F&& f) {
   f(result);
   return nb::cast(std::move(result));
 }
+
+template <typename T>
+struct Tag {
+  using type = T;
+};
 
 gtc::Gains makeGains(const Vector& K, const Vector& Omega, int form, const Vector& h_diag,
                      const Matrix& h_full, double alpha, double beta) {
@@ -278,4 +284,29 @@ NB_MODULE(_core, m) {
         d["V_star"] = i.V_star_defined ? nb::cast(i.V_star) : nb::none();
         return d;
       });
+
+  // baselines, same torque() as the GTC
+  auto bind_baseline = [&m](auto tag, const char* name, const char* g1, const char* g2) {
+    using T = typename decltype(tag)::type;
+    nb::class_<T>(m, name)
+        .def(nb::init<const gtc::Robot&, const Vector&, const Vector&>(), "robot"_a,
+             nb::arg(g1), nb::arg(g2), nb::keep_alive<1, 2>())
+        .def(
+            "torque",
+            [](T& c, const In& q, const In& qd, const In& q_des, const In& qd_des,
+               const In& qdd_des, OptOut out) {
+              const int n = c.robot().nv();
+              gtc::check::vector("q", q, n);
+              gtc::check::vector("qd", qd, n);
+              gtc::check::vector("q_des", q_des, n);
+              gtc::check::vector("qd_des", qd_des, n);
+              gtc::check::vector("qdd_des", qdd_des, n);
+              return vectorResult(n, out, [&](gtc::VectorOut tau) {
+                c.torque(q, qd, q_des, qd_des, qdd_des, tau);
+              });
+            },
+            "q"_a, "qd"_a, "q_des"_a, "qd_des"_a, "qdd_des"_a, "out"_a = nb::none());
+  };
+  bind_baseline(Tag<gtc::ComputedTorque>{}, "ComputedTorque", "Kp", "Kd");
+  bind_baseline(Tag<gtc::PDGravity>{}, "PDGravity", "K", "D");
 }

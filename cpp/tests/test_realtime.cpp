@@ -2,6 +2,7 @@
 // on the heap after construction. Every malloc in the process (ours,
 // Eigen's, Pinocchio's, operator new) goes through the counting wrappers
 // below while a guard is armed.
+#include "gtc/baselines.hpp"
 #include "gtc/controller.hpp"
 #include "gtc/dynamics.hpp"
 #include "test_arms.hpp"
@@ -144,7 +145,7 @@ TEST(RealTime, NoHeapAllocationOver10000Calls) {
   }
 }
 
-TEST(RealTime, ControllerTicksAndGainChangesAllocateNothing) {
+TEST(RealTime, ControllerAndBaselineTicksAndGainChangesAllocateNothing) {
   for (const gtc::Robot& robot : gtc_test::allArms()) {
     const int n = robot.nv();
     gtc::Gains diag{VectorXd::Constant(n, 500.0), VectorXd::Constant(n, 30.0),
@@ -154,6 +155,8 @@ TEST(RealTime, ControllerTicksAndGainChangesAllocateNothing) {
     gtc::Gains scaled = diag;
     scaled.H = gtc::Damping::inertiaScaled(20.0, 1.0);
     gtc::TrackingController ctrl(robot, diag);
+    gtc::ComputedTorque computed(robot, VectorXd::Constant(n, 400.0), VectorXd::Constant(n, 40.0));
+    gtc::PDGravity pd(robot, VectorXd::Constant(n, 400.0), VectorXd::Constant(n, 40.0));
     VectorXd q = VectorXd::Constant(n, 0.1), qd = VectorXd::Constant(n, 0.2);
     VectorXd q_des = VectorXd::Zero(n), qd_des = VectorXd::Zero(n), qdd_des = VectorXd::Zero(n);
     VectorXd tau(n);
@@ -163,6 +166,8 @@ TEST(RealTime, ControllerTicksAndGainChangesAllocateNothing) {
       const gtc::Gains& g = k % 3 == 0 ? diag : (k % 3 == 1 ? full : scaled);
       bad += ctrl.setGains(g).status != gtc::Status::kOk;
       bad += ctrl.torque(q, qd, q_des, qd_des, qdd_des, tau, k % 2 == 0) != gtc::Status::kOk;
+      bad += computed.torque(q, qd, q_des, qd_des, qdd_des, tau) != gtc::Status::kOk;
+      bad += pd.torque(q, qd, q_des, qd_des, qdd_des, tau) != gtc::Status::kOk;
     };
     for (int k = 0; k < 3; ++k) tick(k);  // warm up every form
     long allocations = 0;

@@ -8,11 +8,11 @@ from importlib.metadata import PackageNotFoundError, version
 
 from ._core import ModelError
 from .robot import Robot
-from .control import GTC, InertiaScaled, Internals, PDPlus, SlotineLi
+from .control import GTC, ComputedTorque, InertiaScaled, Internals, PDGravity, PDPlus, SlotineLi
 
 try:
     __version__ = version("gtc")
 except PackageNotFoundError:  # running from a source tree without install
     __version__ = "0+unknown"
 
-__all__ = ["GTC", "InertiaScaled", "Internals", "ModelError", "PDPlus", "Robot", "SlotineLi", "__version__"]
+__all__ = ["ComputedTorque", "GTC", "PDGravity", "InertiaScaled", "Internals", "ModelError", "PDPlus", "Robot", "SlotineLi", "__version__"]

@@ -208,3 +208,53 @@ class SlotineLi(GTC):
 
     def set_gains(self, *, Omega=None, H=None) -> None:
         super().set_gains(Omega=Omega, H=H)
+
+
+class _Baseline:
+    """Shared shape of the baselines: diagonal gains checked in C++, torque()."""
+
+    _core_class = None
+    _gain_names = ("", "")
+
+    def __init__(self, robot: Robot, g1, g2):
+        if not isinstance(robot, Robot):
+            raise ValueError(f"robot: expected a gtc.Robot, got {type(robot).__name__}")
+        self._robot = robot
+        n1, n2 = self._gain_names
+        self._gains = (_diagonal(n1, g1, robot.nv), _diagonal(n2, g2, robot.nv))
+        self._core = self._core_class(robot._core, *self._gains)
+
+    @property
+    def robot(self) -> Robot:
+        return self._robot
+
+    def torque(self, q, qd, q_des, qd_des, qdd_des, *, out=None) -> np.ndarray:
+        """The baseline's torque [Nm], (nv,)."""
+        n = self._robot.nv
+        v = _checks.vector
+        return self._core.torque(
+            v("q", q, n), v("qd", qd, n), v("q_des", q_des, n), v("qd_des", qd_des, n),
+            v("qdd_des", qdd_des, n), out,
+        )
+
+
+class ComputedTorque(_Baseline):
+    """Computed torque: tau = M(q) (qdd_des - Kd qd_err - Kp q_err) + C(q, qd) qd + g(q),
+    Kp [1/s^2] and Kd [1/s] diagonal, > 0 (one RNEA pass)."""
+
+    _core_class = _core.ComputedTorque
+    _gain_names = ("Kp", "Kd")
+
+    def __init__(self, robot: Robot, *, Kp, Kd):
+        super().__init__(robot, Kp, Kd)
+
+
+class PDGravity(_Baseline):
+    """PD with gravity compensation: tau = g(q) - K q_err - D qd_err,
+    K [Nm/rad] and D [Nms/rad] diagonal, > 0."""
+
+    _core_class = _core.PDGravity
+    _gain_names = ("K", "D")
+
+    def __init__(self, robot: Robot, *, K, D):
+        super().__init__(robot, K, D)
