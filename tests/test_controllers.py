@@ -195,6 +195,22 @@ def test_beta_of_time_makes_the_decay_an_upper_bound(arm, rng):
     assert V_dot < -2 * alpha * it.V
 
 
+def test_beta_schedule_is_piecewise_linear(rng):
+    robot = gtc.Robot.lwr4plus()
+    x = dict(q=np.full(7, 0.2), qd=np.full(7, 0.1), q_des=np.zeros(7), qd_des=np.zeros(7), qdd_des=np.zeros(7))
+    sched = gtc.GTC(robot, K=10.0, Omega=5.0, H=gtc.InertiaScaled(5.0, beta=([0.0, 1.0], [0.0, 4.0])))
+    for t, beta in [(-1.0, 0.0), (0.5, 2.0), (1.0, 4.0), (3.0, 4.0)]:
+        const = gtc.GTC(robot, K=10.0, Omega=5.0, H=gtc.InertiaScaled(5.0, beta=beta))
+        np.testing.assert_allclose(sched.torque(**x, t=t), const.torque(**x), rtol=1e-13)
+    with pytest.raises(ValueError, match=r"beta: expected finite values >= 0, got values\[1\] = -4"):
+        gtc.GTC(robot, K=10.0, Omega=5.0, H=gtc.InertiaScaled(5.0, beta=([0.0, 1.0], [0.0, -4.0])))
+    with pytest.raises(ValueError, match="beta: expected strictly increasing finite times"):
+        gtc.GTC(robot, K=10.0, Omega=5.0, H=gtc.InertiaScaled(5.0, beta=([1.0, 0.0], [0.0, 4.0])))
+    fn = gtc.GTC(robot, K=10.0, Omega=5.0, H=gtc.InertiaScaled(5.0, beta=lambda t: -1.0))
+    with pytest.raises(ValueError, match="beta: expected a finite value >= 0"):
+        fn.torque(**x, t=0.0)
+
+
 # certificates and refusals ---------------------------------------------------
 
 

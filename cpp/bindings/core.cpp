@@ -5,6 +5,7 @@
 #include "gtc/controller.hpp"
 #include "gtc/dynamics.hpp"
 #include "gtc/errors.hpp"
+#include "gtc/observer.hpp"
 #include "gtc/robot.hpp"
 #include "gtc/timing.hpp"
 
@@ -309,4 +310,29 @@ NB_MODULE(_core, m) {
   };
   bind_baseline(Tag<gtc::ComputedTorque>{}, "ComputedTorque", "Kp", "Kd");
   bind_baseline(Tag<gtc::PDGravity>{}, "PDGravity", "K", "D");
+
+  nb::class_<gtc::MomentumObserver>(m, "MomentumObserver")
+      .def(nb::init<const gtc::Robot&, const Vector&, double>(), "robot"_a, "gain"_a, "dt"_a,
+           nb::keep_alive<1, 2>())
+      .def(
+          "reset",
+          [](gtc::MomentumObserver& o, const In& q, const In& qd) {
+            gtc::check::vector("q", q, o.robot().nv());
+            gtc::check::vector("qd", qd, o.robot().nv());
+            o.reset(q, qd);
+          },
+          "q"_a, "qd"_a)
+      .def(
+          "update",
+          [](gtc::MomentumObserver& o, const In& q, const In& qd, const In& tau) {
+            gtc::check::vector("q", q, o.robot().nv());
+            gtc::check::vector("qd", qd, o.robot().nv());
+            gtc::check::vector("tau", tau, o.robot().nv());
+            o.update(q, qd, tau);
+            return Vector(o.estimate());
+          },
+          "q"_a, "qd"_a, "tau"_a)
+      .def_prop_ro("estimate", [](const gtc::MomentumObserver& o) { return Vector(o.estimate()); })
+      .def_prop_ro("gain", [](const gtc::MomentumObserver& o) { return Vector(o.gain()); })
+      .def_prop_ro("dt", &gtc::MomentumObserver::dt);
 }

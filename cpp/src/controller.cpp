@@ -277,4 +277,14 @@ Status TrackingController::torque(const VectorIn& q, const VectorIn& qd, const V
   return Status::kOk;
 }
 
+PDPlus::PDPlus(const Robot& robot, const Eigen::VectorXd& K, const Damping& D,
+               bool allow_uncertified)
+    : TrackingController(robot, Gains{K, Eigen::VectorXd::Zero(robot.nv()), D},
+                         allow_uncertified) {}
+
+SlotineLi::SlotineLi(const Robot& robot, const Eigen::VectorXd& Omega, const Damping& H,
+                     bool allow_uncertified)
+    : TrackingController(robot, Gains{Eigen::VectorXd::Zero(robot.nv()), Omega, H},
+                         allow_uncertified) {}
+
 }  // namespace gtc

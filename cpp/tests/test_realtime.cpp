@@ -5,6 +5,7 @@
 #include "gtc/baselines.hpp"
 #include "gtc/controller.hpp"
 #include "gtc/dynamics.hpp"
+#include "gtc/observer.hpp"
 #include "test_arms.hpp"
 
 #include <gtest/gtest.h>
@@ -145,7 +146,7 @@ TEST(RealTime, NoHeapAllocationOver10000Calls) {
   }
 }
 
-TEST(RealTime, ControllerAndBaselineTicksAndGainChangesAllocateNothing) {
+TEST(RealTime, ControllerBaselineAndObserverTicksAllocateNothing) {
   for (const gtc::Robot& robot : gtc_test::allArms()) {
     const int n = robot.nv();
     gtc::Gains diag{VectorXd::Constant(n, 500.0), VectorXd::Constant(n, 30.0),
@@ -157,6 +158,9 @@ TEST(RealTime, ControllerAndBaselineTicksAndGainChangesAllocateNothing) {
     gtc::TrackingController ctrl(robot, diag);
     gtc::ComputedTorque computed(robot, VectorXd::Constant(n, 400.0), VectorXd::Constant(n, 40.0));
     gtc::PDGravity pd(robot, VectorXd::Constant(n, 400.0), VectorXd::Constant(n, 40.0));
+    gtc::PDPlus pd_plus(robot, VectorXd::Constant(n, 400.0), gtc::Damping::diag(VectorXd::Constant(n, 40.0)));
+    gtc::SlotineLi slotine_li(robot, VectorXd::Constant(n, 20.0), gtc::Damping::inertiaScaled(20.0));
+    gtc::MomentumObserver observer(robot, VectorXd::Constant(n, 25.0), 1e-3);
     VectorXd q = VectorXd::Constant(n, 0.1), qd = VectorXd::Constant(n, 0.2);
     VectorXd q_des = VectorXd::Zero(n), qd_des = VectorXd::Zero(n), qdd_des = VectorXd::Zero(n);
     VectorXd tau(n);
@@ -168,6 +172,10 @@ TEST(RealTime, ControllerAndBaselineTicksAndGainChangesAllocateNothing) {
       bad += ctrl.torque(q, qd, q_des, qd_des, qdd_des, tau, k % 2 == 0) != gtc::Status::kOk;
       bad += computed.torque(q, qd, q_des, qd_des, qdd_des, tau) != gtc::Status::kOk;
       bad += pd.torque(q, qd, q_des, qd_des, qdd_des, tau) != gtc::Status::kOk;
+      bad += pd_plus.torque(q, qd, q_des, qd_des, qdd_des, tau) != gtc::Status::kOk;
+      bad += slotine_li.torque(q, qd, q_des, qd_des, qdd_des, tau, true) != gtc::Status::kOk;
+      if (k % 100 == 0) bad += observer.reset(q, qd) != gtc::Status::kOk;
+      bad += observer.update(q, qd, tau) != gtc::Status::kOk;
     };
     for (int k = 0; k < 3; ++k) tick(k);  // warm up every form
     long allocations = 0;

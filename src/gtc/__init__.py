@@ -7,6 +7,7 @@ Slotine-Li, on a real-time-safe C++ core (Pinocchio) with this Python API.
 from importlib.metadata import PackageNotFoundError, version
 
 from ._core import ModelError
+from .observer import MomentumObserver
 from .robot import Robot
 from .control import GTC, ComputedTorque, InertiaScaled, Internals, PDGravity, PDPlus, SlotineLi
 
@@ -15,4 +16,4 @@ try:
 except PackageNotFoundError:  # running from a source tree without install
     __version__ = "0+unknown"
 
-__all__ = ["ComputedTorque", "GTC", "PDGravity", "InertiaScaled", "Internals", "ModelError", "PDPlus", "Robot", "SlotineLi", "__version__"]
+__all__ = ["ComputedTorque", "GTC", "PDGravity", "InertiaScaled", "Internals", "ModelError", "MomentumObserver", "PDPlus", "Robot", "SlotineLi", "__version__"]

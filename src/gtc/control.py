@@ -32,16 +32,37 @@ import numpy as np
 from . import _checks, _core
 from .robot import Robot
 
-Beta = Union[float, Callable[[float], float]]
+Beta = Union[float, Callable[[float], float], tuple]
 
 
 @dataclass(frozen=True)
 class InertiaScaled:
-    """H = (alpha + beta(t)) M(q) (eq. 27, Remark 5): alpha > 0 [1/s], beta >= 0
-    a constant or a function of time t [s] -> beta [1/s]."""
+    """H = (alpha + beta(t)) M(q) (eq. 27, Remark 5): alpha > 0 [1/s]; beta >= 0
+    [1/s] a constant, a function of time t [s] -> beta, or a schedule
+    (times, values): piecewise linear in t, held at its end values outside."""
 
     alpha: float
     beta: Beta = 0.0
+
+
+def _beta_function(beta) -> Optional[Callable[[float], float]]:
+    """None for a constant beta, else a function of time."""
+    if callable(beta):
+        return beta
+    if isinstance(beta, (tuple, list)) and len(beta) == 2:
+        times = np.asarray(beta[0], dtype=np.float64)
+        values = np.asarray(beta[1], dtype=np.float64)
+        if times.ndim != 1 or times.shape != values.shape or times.size < 1:
+            raise ValueError(
+                f"beta: expected a schedule (times, values) of equal 1-D shapes, got {times.shape} and {values.shape}"
+            )
+        if not (np.all(np.isfinite(times)) and np.all(np.diff(times) > 0)):
+            raise ValueError(f"beta: expected strictly increasing finite times, got {times}")
+        bad = np.flatnonzero(~(np.isfinite(values) & (values >= 0)))
+        if bad.size:
+            raise ValueError(f"beta: expected finite values >= 0, got values[{bad[0]}] = {values[bad[0]]}")
+        return lambda t: float(np.interp(t, times, values))
+    return None
 
 
 @dataclass(frozen=True)
@@ -70,7 +91,7 @@ def _damping(name: str, H, n: int):
     """H in the core's form: (form, diagonal, full, alpha, beta0, beta_function)."""
     empty_v, empty_m = np.zeros(0), np.zeros((0, 0))
     if isinstance(H, InertiaScaled):
-        beta_fn = H.beta if callable(H.beta) else None
+        beta_fn = _beta_function(H.beta)
         beta0 = 0.0 if beta_fn else float(H.beta)
         return 2, empty_v, empty_m, float(H.alpha), beta0, beta_fn
     try:

@@ -122,4 +122,19 @@ class TrackingController {
   Eigen::LLT<Eigen::MatrixXd> llt_;  // scratch of the full-H check
 };
 
+// PD+ (eq. 3): tau = M qdd_des + C qd_des + g - K q_err - D qd_err, the GTC
+// with Omega = 0 and H = D (any Damping form)
+class PDPlus : public TrackingController {
+ public:
+  PDPlus(const Robot& robot, const Eigen::VectorXd& K, const Damping& D,
+         bool allow_uncertified = false);
+};
+
+// Slotine-Li (eq. 6): tau = M qdd_ref + C qd_ref + g - H s, the GTC with K = 0
+class SlotineLi : public TrackingController {
+ public:
+  SlotineLi(const Robot& robot, const Eigen::VectorXd& Omega, const Damping& H,
+            bool allow_uncertified = false);
+};
+
 }  // namespace gtc

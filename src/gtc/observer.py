@@ -1,0 +1,60 @@
+"""Momentum-based external torque observer (the paper's refs [24, 25]).
+
+    obs = gtc.MomentumObserver(robot, gain=25.0, dt=1e-3)   # K_O [1/s], control period [s]
+    obs.reset(q, qd)                                        # p_hat = M(q) qd, estimate 0
+    tau_ext_hat = obs.update(q, qd, tau)                    # every tick, tau = applied torque
+
+r = K_O (p - p_hat), p = M(q) qd, d/dt p_hat = tau + C(q, qd)^T qd - g(q) + r:
+on the rigid-body plant r follows tau_ext with time constant 1/K_O per joint.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import _checks, _core
+from .robot import Robot
+
+
+class MomentumObserver:
+    """Discrete momentum observer at the control rate (see module docstring).
+
+    gain: K_O [1/s], scalar or (nv,), > 0, with dt * gain < 1; dt: period [s]."""
+
+    def __init__(self, robot: Robot, *, gain, dt: float):
+        if not isinstance(robot, Robot):
+            raise ValueError(f"robot: expected a gtc.Robot, got {type(robot).__name__}")
+        n = robot.nv
+        g = np.asarray(gain, dtype=np.float64)
+        g = np.full(n, float(g)) if g.ndim == 0 else _checks.vector("gain", g, n)
+        self._robot = robot
+        self._core = _core.MomentumObserver(robot._core, g, float(dt))
+        self._reset_done = False
+
+    @property
+    def gain(self) -> np.ndarray:
+        return self._core.gain
+
+    @property
+    def dt(self) -> float:
+        return self._core.dt
+
+    @property
+    def estimate(self) -> np.ndarray:
+        """(nv,) the estimate of tau_ext [Nm] at the last update."""
+        return self._core.estimate
+
+    def reset(self, q, qd) -> None:
+        """Start from the current momentum: the estimate is zero."""
+        n = self._robot.nv
+        self._core.reset(_checks.vector("q", q, n), _checks.vector("qd", qd, n))
+        self._reset_done = True
+
+    def update(self, q, qd, tau) -> np.ndarray:
+        """One tick: the measured state and the torque applied over the coming
+        period [Nm]; returns the estimate of tau_ext [Nm], (nv,)."""
+        if not self._reset_done:
+            raise RuntimeError("MomentumObserver.update: call reset(q, qd) first")
+        n = self._robot.nv
+        v = _checks.vector
+        return self._core.update(v("q", q, n), v("qd", qd, n), v("tau", tau, n))
