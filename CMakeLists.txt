@@ -42,6 +42,29 @@ target_link_libraries(gtc_core
   PUBLIC pinocchio::pinocchio_default pinocchio::pinocchio_parsers
   PRIVATE tinyxml2::tinyxml2 console_bridge::console_bridge)
 target_compile_options(gtc_core PRIVATE -Wall -Wextra)
+set_target_properties(gtc_core PROPERTIES EXPORT_NAME gtc)
+
+# the C++ package: find_package(gtc) then target gtc::gtc. A plain CMake
+# install installs it; inside the Python wheel it is the opt-in component
+# gtc_cpp (cmake --install <build> --component gtc_cpp --prefix <dir>)
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+if(DEFINED SKBUILD)
+  set(gtc_cpp_optional EXCLUDE_FROM_ALL)
+endif()
+install(TARGETS gtc_core EXPORT gtcTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT gtc_cpp ${gtc_cpp_optional})
+install(DIRECTORY cpp/include/gtc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+  COMPONENT gtc_cpp ${gtc_cpp_optional})
+install(EXPORT gtcTargets NAMESPACE gtc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gtc
+  COMPONENT gtc_cpp ${gtc_cpp_optional})
+configure_package_config_file(cmake/gtcConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/gtcConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gtc)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/gtcConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/gtcConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/gtcConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gtc COMPONENT gtc_cpp ${gtc_cpp_optional})
 
 if(GTC_BUILD_PYTHON)
   execute_process(COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
@@ -68,4 +91,13 @@ if(GTC_BUILD_TESTS)
     GTC_ROBOTS_DIR="${GTC_CMEEL_PREFIX}/share/example-robot-data/robots")
   include(GoogleTest)
   gtest_discover_tests(gtc_tests DISCOVERY_TIMEOUT 60)
+  # a separate project finds the installed package and runs the example loop
+  add_test(NAME cpp_package_consumer
+    COMMAND ${CMAKE_COMMAND}
+      -DGTC_BUILD_DIR=${CMAKE_CURRENT_BINARY_DIR}
+      -DGTC_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}
+      -DGTC_PREFIX_PATH=${GTC_CMEEL_PREFIX}
+      -DGTC_URDF=${GTC_CMEEL_PREFIX}/share/example-robot-data/robots/panda_description/urdf/panda.urdf
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/cpp/tests/consumer.cmake)
+  set_tests_properties(cpp_package_consumer PROPERTIES TIMEOUT 600)
 endif()

@@ -46,3 +46,13 @@ def test_readme_python_snippets_run():
     assert blocks
     for code in blocks:
         exec(compile(code, "README.md", "exec"), {})
+
+
+def test_python_example_loop_runs_and_converges():
+    res = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "tracking_loop.py"), "--seconds", "0.5", "--no-sleep"],
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "certificate proposition_1" in res.stdout and "max |q_err|" in res.stdout

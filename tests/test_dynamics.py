@@ -45,6 +45,16 @@ def test_passivity_torque_with_qd_ref_equal_qd_is_rnea(pair, rng):
         assert rel(pair.robot.inverse_dynamics(q, qd, a), expected) < 1e-12
 
 
+def test_forward_dynamics_inverts_the_equation_of_motion(pair, rng):
+    data = pair.model.createData()
+    for q, qd, _, tau in states(pair, rng, 5):
+        pq = pair.pin_q(q)
+        M = pin.crba(pair.model, data, pq)
+        M = np.triu(M) + np.triu(M, 1).T
+        rhs = tau - pin.computeCoriolisMatrix(pair.model, data, pq, qd) @ qd - pin.computeGeneralizedGravity(pair.model, data, pq)
+        assert rel(pair.robot.forward_dynamics(q, qd, tau), np.linalg.solve(M, rhs)) < 1e-9
+
+
 def test_mass_coriolis_gravity_match_pin(pair, rng):
     data = pair.model.createData()
     for q, qd, _, _ in states(pair, rng, 5):

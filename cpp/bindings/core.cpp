@@ -197,6 +197,16 @@ NB_MODULE(_core, m) {
       "robot"_a, "ws"_a, "q"_a, "qd"_a, "qd_ref"_a, "qdd_ref"_a, "out"_a = nb::none(),
       "M(q) qdd_ref + C(q, qd) qd_ref + g(q) [Nm] in one recursive pass, shape (nv,)");
   m.def(
+      "forward_dynamics",
+      [](const gtc::Robot& r, gtc::Workspace& ws, const In& q, const In& qd, const In& tau,
+         OptOut out) -> nb::object {
+        return vectorResult(r.nv(), out, [&](gtc::VectorOut qdd) {
+          gtc::checked::forwardDynamics(r, ws, q, qd, tau, qdd);
+        });
+      },
+      "robot"_a, "ws"_a, "q"_a, "qd"_a, "tau"_a, "out"_a = nb::none(),
+      "M^-1 (tau - C qd - g) [rad/s^2], shape (nv,)");
+  m.def(
       "frame_jacobian",
       [](const gtc::Robot& r, gtc::Workspace& ws, const In& q, std::size_t frame,
          const std::string& reference) {

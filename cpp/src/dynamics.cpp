@@ -3,6 +3,7 @@
 
 #include "gtc/errors.hpp"
 
+#include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
@@ -162,6 +163,20 @@ Status inverseDynamics(const Robot& robot, Workspace& ws, const VectorIn& q, con
   return Status::kOk;
 }
 
+Status forwardDynamics(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
+                       const VectorIn& tau, VectorOut qdd) noexcept {
+  const int n = robot.nv();
+  if (!sizesOk(robot, ws) || q.size() != n || qd.size() != n || tau.size() != n ||
+      qdd.size() != n)
+    return Status::kInvalidSize;
+  if (!allFinite(q) || !allFinite(qd) || !allFinite(tau)) {
+    qdd.setZero();
+    return Status::kNonFinite;
+  }
+  qdd = pinocchio::aba(robot.model(), ws.data, q, qd, tau);
+  return Status::kOk;
+}
+
 Status passivityTorque(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
                        const VectorIn& qd_ref, const VectorIn& qdd_ref, VectorOut tau) noexcept {
   const pinocchio::Model& model = robot.model();
@@ -300,6 +315,15 @@ void passivityTorque(const Robot& robot, Workspace& ws, const VectorIn& q, const
   check::vector("qdd_ref", qdd_ref, robot.nv());
   check::size("tau", tau.size(), robot.nv());
   throwIf(gtc::passivityTorque(robot, ws, q, qd, qd_ref, qdd_ref, tau), "passivity_torque");
+}
+
+void forwardDynamics(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
+                     const VectorIn& tau, VectorOut qdd) {
+  check::vector("q", q, robot.nv());
+  check::vector("qd", qd, robot.nv());
+  check::vector("tau", tau, robot.nv());
+  check::size("qdd", qdd.size(), robot.nv());
+  throwIf(gtc::forwardDynamics(robot, ws, q, qd, tau, qdd), "forward_dynamics");
 }
 
 void frameJacobian(const Robot& robot, Workspace& ws, const VectorIn& q,

@@ -98,6 +98,7 @@ TEST(RealTime, ComputeCallsAreNoexcept) {
   static_assert(isNoexcept(&gtc::massMatrix));
   static_assert(isNoexcept(&gtc::coriolisMatrix));
   static_assert(isNoexcept(&gtc::gravity));
+  static_assert(isNoexcept(&gtc::forwardDynamics));
   static_assert(isNoexcept(&gtc::frameJacobian));
   static_assert(isNoexcept(&gtc::frameJdotQd));
   static_assert(noexcept(std::declval<gtc::TrackingController&>().setBeta(1.0)));
@@ -123,6 +124,8 @@ TEST(RealTime, NoHeapAllocationOver10000Calls) {
       bad += gtc::massMatrix(robot, ws, q, M) != gtc::Status::kOk;
       bad += gtc::coriolisMatrix(robot, ws, q, qd, C) != gtc::Status::kOk;
       bad += gtc::gravity(robot, ws, q, tau) != gtc::Status::kOk;
+      bad += gtc::forwardDynamics(robot, ws, q, qd, ar, vr) != gtc::Status::kOk;
+      vr.setConstant(-0.3);
       bad += gtc::frameJacobian(robot, ws, q, frame, pinocchio::LOCAL_WORLD_ALIGNED, J) !=
              gtc::Status::kOk;
       bad += gtc::frameJdotQd(robot, ws, q, qd, frame, pinocchio::LOCAL_WORLD_ALIGNED,

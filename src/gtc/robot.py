@@ -206,6 +206,12 @@ class Robot:
             self._core, self._ws, self._v("q", q), self._v("qd", qd), self._v("qdd", qdd), out
         )
 
+    def forward_dynamics(self, q, qd, tau, *, out: Optional[np.ndarray] = None) -> np.ndarray:
+        """qdd = M(q)^-1 (tau - C(q, qd) qd - g(q)) [rad/s^2], (nv,) (Pinocchio's ABA)."""
+        return _core.forward_dynamics(
+            self._core, self._ws, self._v("q", q), self._v("qd", qd), self._v("tau", tau), out
+        )
+
     def passivity_torque(self, q, qd, qd_ref, qdd_ref, *, out: Optional[np.ndarray] = None) -> np.ndarray:
         """M(q) qdd_ref + C(q, qd) qd_ref + g(q) [Nm], (nv,), in one recursive
         pass without forming M or C. out: optional (nv,) float64 array to fill."""

@@ -58,6 +58,10 @@ Status gravity(const Robot& robot, Workspace& ws, const VectorIn& q, VectorOut g
 Status inverseDynamics(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
                        const VectorIn& qdd, VectorOut tau) noexcept;
 
+// qdd = M(q)^-1 (tau - C(q, qd) qd - g(q)) (Pinocchio's ABA, armature included)
+Status forwardDynamics(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
+                       const VectorIn& tau, VectorOut qdd) noexcept;
+
 // the passivity form of the inverse dynamics, in one O(n) recursive pass:
 //     tau = M(q) qdd_ref + C(q, qd) qd_ref + g(q)
 // with the Christoffel C, without forming M or C (Niemeyer and Slotine's
@@ -88,6 +92,8 @@ void inverseDynamics(const Robot& robot, Workspace& ws, const VectorIn& q, const
                      const VectorIn& qdd, VectorOut tau);
 void passivityTorque(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
                      const VectorIn& qd_ref, const VectorIn& qdd_ref, VectorOut tau);
+void forwardDynamics(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
+                     const VectorIn& tau, VectorOut qdd);
 void frameJacobian(const Robot& robot, Workspace& ws, const VectorIn& q,
                    pinocchio::FrameIndex frame, ReferenceFrame reference, MatrixOut J);
 void frameJdotQd(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
