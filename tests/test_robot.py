@@ -119,6 +119,12 @@ def test_xml_that_is_not_a_urdf():
         gtc.Robot.from_urdf("<robot name='x'><joint name='j' type='revolute'/></robot>")
 
 
+def test_an_element_urdfdom_cannot_read_is_an_error_not_dropped():
+    xml = THREE_JOINT.replace('<mass value="1.5"/>', '<mass value="heavy"/>')
+    with pytest.raises(gtc.ModelError, match="not a valid URDF: .*inertial"):
+        gtc.Robot.from_urdf(xml)
+
+
 def test_floating_base():
     xml = THREE_JOINT.replace('type="continuous"', 'type="floating"')
     with pytest.raises(gtc.ModelError, match="joint 'j1' is floating: gtc models fixed-base arms only"):

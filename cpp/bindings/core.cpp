@@ -7,6 +7,7 @@
 #include "gtc/errors.hpp"
 #include "gtc/observer.hpp"
 #include "gtc/robot.hpp"
+#include "gtc/rollout.hpp"
 #include "gtc/timing.hpp"
 
 #include <nanobind/eigen/dense.h>
@@ -15,6 +16,7 @@
 #include <nanobind/stl/map.h>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
 #include <optional>
@@ -216,6 +218,14 @@ NB_MODULE(_core, m) {
       },
       "robot"_a, "ws"_a, "q"_a, "frame"_a, "reference"_a, "J(q), shape (6, nv)");
   m.def(
+      "frame_position",
+      [](const gtc::Robot& r, gtc::Workspace& ws, const In& q, std::size_t frame) {
+        Eigen::Vector3d p;
+        gtc::checked::framePosition(r, ws, q, frame, p);
+        return p;
+      },
+      "robot"_a, "ws"_a, "q"_a, "frame"_a, "world position of a frame's origin [m], shape (3,)");
+  m.def(
       "frame_jdot_qd",
       [](const gtc::Robot& r, gtc::Workspace& ws, const In& q, const In& qd, std::size_t frame,
          const std::string& reference) {
@@ -240,7 +250,8 @@ NB_MODULE(_core, m) {
       "median time of one C++ call [ns] per dynamics function");
 
   // controllers
-  nb::class_<gtc::TrackingController>(m, "TrackingController")
+  nb::class_<gtc::JointController>(m, "JointController");
+  nb::class_<gtc::TrackingController, gtc::JointController>(m, "TrackingController")
       .def(
           "__init__",
           [](gtc::TrackingController* self, const gtc::Robot& robot, const Vector& K,
@@ -299,7 +310,7 @@ NB_MODULE(_core, m) {
   // baselines, same torque() as the GTC
   auto bind_baseline = [&m](auto tag, const char* name, const char* g1, const char* g2) {
     using T = typename decltype(tag)::type;
-    nb::class_<T>(m, name)
+    nb::class_<T, gtc::JointController>(m, name)
         .def(nb::init<const gtc::Robot&, const Vector&, const Vector&>(), "robot"_a,
              nb::arg(g1), nb::arg(g2), nb::keep_alive<1, 2>())
         .def(
@@ -345,4 +356,138 @@ NB_MODULE(_core, m) {
       .def_prop_ro("estimate", [](const gtc::MomentumObserver& o) { return Vector(o.estimate()); })
       .def_prop_ro("gain", [](const gtc::MomentumObserver& o) { return Vector(o.gain()); })
       .def_prop_ro("dt", &gtc::MomentumObserver::dt);
+
+  // simulation
+  // (frame, anchor, force, stiffness, damping, t_start, t_end)
+  using Spring =
+      std::tuple<std::size_t, Eigen::Vector3d, Eigen::Vector3d, double, double, double, double>;
+  nb::class_<gtc::Plant>(m, "Plant")
+      .def(
+          "__init__",
+          [](gtc::Plant* self, const gtc::Robot& robot, double dt, int substeps, int integrator,
+             const Vector& viscous, const Vector& coulomb, double coulomb_velocity,
+             const Vector& torque_limit, double q_noise_std, double qd_noise_std, int velocity,
+             double velocity_cutoff, int delay_ticks, const std::vector<Spring>& springs,
+             std::uint64_t seed) {
+            gtc::PlantOptions o;
+            o.dt = dt;
+            o.substeps = substeps;
+            if (integrator < 0 || integrator > 1)
+              throw std::invalid_argument("integrator: expected 0 (rk4) or 1 (semi-implicit euler), got " +
+                                          std::to_string(integrator));
+            o.integrator = static_cast<gtc::Integrator>(integrator);
+            o.viscous = viscous;
+            o.coulomb = coulomb;
+            o.coulomb_velocity = coulomb_velocity;
+            o.torque_limit = torque_limit;
+            o.q_noise_std = q_noise_std;
+            o.qd_noise_std = qd_noise_std;
+            if (velocity < 0 || velocity > 2)
+              throw std::invalid_argument("velocity: expected 0, 1 or 2, got " + std::to_string(velocity));
+            o.velocity = static_cast<gtc::VelocitySensor>(velocity);
+            o.velocity_cutoff = velocity_cutoff;
+            o.delay_ticks = delay_ticks;
+            for (const Spring& sp : springs) {
+              gtc::SpringDamper sd;
+              std::tie(sd.frame, sd.anchor, sd.force, sd.stiffness, sd.damping, sd.t_start,
+                       sd.t_end) = sp;
+              o.springs.push_back(sd);
+            }
+            o.seed = seed;
+            new (self) gtc::Plant(robot, o);
+          },
+          "robot"_a, "dt"_a, "substeps"_a, "integrator"_a, "viscous"_a, "coulomb"_a,
+          "coulomb_velocity"_a, "torque_limit"_a, "q_noise_std"_a, "qd_noise_std"_a,
+          "velocity"_a, "velocity_cutoff"_a, "delay_ticks"_a, "springs"_a, "seed"_a,
+          nb::keep_alive<1, 2>())
+      .def(
+          "reset",
+          [](gtc::Plant& p, const In& q, const In& qd) {
+            gtc::check::vector("q0", q, p.robot().nv());
+            gtc::check::vector("qd0", qd, p.robot().nv());
+            p.reset(q, qd);
+          },
+          "q"_a, "qd"_a)
+      .def(
+          "step",
+          [](gtc::Plant& p, const In& tau, const In& tau_ext) {
+            gtc::check::vector("tau", tau, p.robot().nv());
+            gtc::check::vector("tau_ext", tau_ext, p.robot().nv());
+            return p.step(tau, tau_ext) == gtc::Status::kOk;
+          },
+          "tau"_a, "tau_ext"_a)
+      .def_prop_ro("time", &gtc::Plant::time)
+      .def_prop_ro("q", [](const gtc::Plant& p) { return Vector(p.q()); })
+      .def_prop_ro("qd", [](const gtc::Plant& p) { return Vector(p.qd()); })
+      .def_prop_ro("measured_q", [](const gtc::Plant& p) { return Vector(p.measuredQ()); })
+      .def_prop_ro("measured_qd", [](const gtc::Plant& p) { return Vector(p.measuredQd()); })
+      .def_prop_ro("tau_applied", [](const gtc::Plant& p) { return Vector(p.tauApplied()); })
+      .def_prop_ro("tau_ext", [](const gtc::Plant& p) { return Vector(p.tauExt()); })
+      .def_prop_ro("saturated", &gtc::Plant::saturated)
+      .def_prop_ro("saturated_ticks",
+                   [](const gtc::Plant& p) { return Eigen::VectorXi(p.saturatedTicks()); });
+
+  m.def(
+      "rollout",
+      [](gtc::Plant& plant, gtc::JointController& ctrl, gtc::MomentumObserver* observer,
+         const gtc::RowMatrixIn& q_des, const gtc::RowMatrixIn& qd_des,
+         const gtc::RowMatrixIn& qdd_des, const gtc::RowMatrixIn& tau_ext, double max_error,
+         bool log_lyapunov) {
+        const int n = plant.robot().nv();
+        const auto T = q_des.rows();
+        auto shape = [&](const char* name, const gtc::RowMatrixIn& a) {
+          if (a.rows() != T || a.cols() != n)
+            throw std::invalid_argument(std::string(name) + ": expected shape (" +
+                                        std::to_string(T) + ", " + std::to_string(n) +
+                                        "), got (" + std::to_string(a.rows()) + ", " +
+                                        std::to_string(a.cols()) + ")");
+        };
+        shape("q_des", q_des);
+        shape("qd_des", qd_des);
+        shape("qdd_des", qdd_des);
+        shape("tau_ext", tau_ext);
+        if (ctrl.robot().nv() != n)
+          throw std::invalid_argument("controller: expected a controller for " +
+                                      std::to_string(n) + " joints, got " +
+                                      std::to_string(ctrl.robot().nv()));
+        gtc::RolloutOptions options;
+        options.max_error = max_error;
+        options.log_lyapunov = log_lyapunov;
+        gtc::RolloutLog log(static_cast<int>(T), n);
+        {
+          nb::gil_scoped_release release;
+          gtc::rollout(plant, ctrl, observer, q_des, qd_des, qdd_des, tau_ext, options, log);
+        }
+        const int k = log.ticks;
+        nb::dict d;
+        auto put = [&](const char* name, gtc::RowMatrix& a) {
+          d[name] = nb::cast(gtc::RowMatrix(a.topRows(k)));
+        };
+        d["t"] = nb::cast(Vector(log.t.head(k)));
+        d["V"] = nb::cast(Vector(log.V.head(k)));
+        put("q", log.q);
+        put("qd", log.qd);
+        put("q_meas", log.q_meas);
+        put("qd_meas", log.qd_meas);
+        put("q_des", log.q_des);
+        put("qd_des", log.qd_des);
+        put("qdd_des", log.qdd_des);
+        put("tau_cmd", log.tau_cmd);
+        put("tau_applied", log.tau_applied);
+        put("tau_ext", log.tau_ext);
+        put("tau_ext_hat", log.tau_ext_hat);
+        put("s", log.s);
+        d["ticks"] = k;
+        d["failure"] = gtc::toString(log.failure);
+        d["failure_time"] = log.failure_time;
+        d["failure_joint"] = log.failure_joint;
+        d["failure_value"] = log.failure_value;
+        d["saturated_ticks"] = log.saturated_ticks;
+        d["saturated_ticks_per_joint"] = Eigen::VectorXi(plant.saturatedTicks());
+        d["final_q"] = Vector(plant.q());
+        d["final_qd"] = Vector(plant.qd());
+        return d;
+      },
+      "plant"_a, "controller"_a, "observer"_a.none(), "q_des"_a, "qd_des"_a, "qdd_des"_a,
+      "tau_ext"_a, "max_error"_a, "log_lyapunov"_a);
 }

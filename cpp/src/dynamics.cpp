@@ -226,6 +226,19 @@ Status frameJacobian(const Robot& robot, Workspace& ws, const VectorIn& q,
   return Status::kOk;
 }
 
+Status framePosition(const Robot& robot, Workspace& ws, const VectorIn& q,
+                     pinocchio::FrameIndex frame, Eigen::Ref<Eigen::Vector3d> p) noexcept {
+  if (!sizesOk(robot, ws) || q.size() != robot.nv()) return Status::kInvalidSize;
+  if (frame >= robot.model().frames.size()) return Status::kInvalidFrame;
+  if (!allFinite(q)) {
+    p.setZero();
+    return Status::kNonFinite;
+  }
+  pinocchio::forwardKinematics(robot.model(), ws.data, q);
+  p = pinocchio::updateFramePlacement(robot.model(), ws.data, frame).translation();
+  return Status::kOk;
+}
+
 Status frameJdotQd(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
                    pinocchio::FrameIndex frame, ReferenceFrame reference,
                    Vector6Out jdot_qd) noexcept {
@@ -332,6 +345,13 @@ void frameJacobian(const Robot& robot, Workspace& ws, const VectorIn& q,
   frameIndex(robot, frame);
   matrix("J", J.rows(), J.cols(), 6, robot.nv());
   throwIf(gtc::frameJacobian(robot, ws, q, frame, reference, J), "frame_jacobian");
+}
+
+void framePosition(const Robot& robot, Workspace& ws, const VectorIn& q,
+                   pinocchio::FrameIndex frame, Eigen::Ref<Eigen::Vector3d> p) {
+  check::vector("q", q, robot.nv());
+  frameIndex(robot, frame);
+  throwIf(gtc::framePosition(robot, ws, q, frame, p), "frame_position");
 }
 
 void frameJdotQd(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,

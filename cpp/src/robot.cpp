@@ -68,7 +68,9 @@ urdf::ModelInterfaceSharedPtr parseUrdf(const std::string& source, const std::st
   console_bridge::useOutputHandler(&handler);
   urdf::ModelInterfaceSharedPtr tree = urdf::parseURDF(xml);
   console_bridge::restorePreviousOutputHandler();
-  if (!tree) {
+  // urdfdom may log an error (e.g. an unreadable <inertial>) and still return
+  // a model without that element: a dropped part is an error too
+  if (!tree || !handler.messages.empty()) {
     throw ModelError(source + ": not a valid URDF" +
                      (handler.messages.empty() ? std::string() : ": " + handler.messages));
   }

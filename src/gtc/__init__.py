@@ -9,6 +9,10 @@ from importlib.metadata import PackageNotFoundError, version
 from ._core import ModelError
 from .observer import MomentumObserver
 from .robot import Robot
+from .disturbances import FramePush, Pulse, Ramp, Step
+from .plant import Friction, Measurement, Payload, PlantSpec
+from .simulation import Result, Scenario, SimulationError, simulate
+from .trajectory import CosineBlend, Hold, Quintic, Sampled, SumOfCosines, check_limits
 from .control import GTC, ComputedTorque, InertiaScaled, Internals, PDGravity, PDPlus, SlotineLi
 
 try:
@@ -16,4 +20,8 @@ try:
 except PackageNotFoundError:  # running from a source tree without install
     __version__ = "0+unknown"
 
-__all__ = ["ComputedTorque", "GTC", "PDGravity", "InertiaScaled", "Internals", "ModelError", "MomentumObserver", "PDPlus", "Robot", "SlotineLi", "__version__"]
+__all__ = [
+    "CosineBlend", "FramePush", "Friction", "Hold", "Measurement", "Payload", "PlantSpec", "Pulse",
+    "Quintic", "Ramp", "Result", "Sampled", "Scenario", "SimulationError", "Step", "SumOfCosines",
+    "check_limits", "simulate",
+    "ComputedTorque", "GTC", "PDGravity", "InertiaScaled", "Internals", "ModelError", "MomentumObserver", "PDPlus", "Robot", "SlotineLi", "__version__"]

@@ -118,6 +118,31 @@ def _info(args) -> int:
     return 0
 
 
+def _simulate(args) -> int:
+    from pathlib import Path
+
+    from .scenario_file import load_scenario
+    from .simulation import SimulationError, simulate
+
+    scenario = load_scenario(args.scenario, duration=args.duration)
+    print(f"gtc simulate: {scenario.name}, {scenario.duration:g} s at {1 / scenario.dt:g} Hz", flush=True)
+    failed = None
+    try:
+        result = simulate(scenario)
+    except SimulationError as e:
+        failed, result = e, e.result
+    out = Path(args.out)
+    result.save(out)
+    if result.t.size:
+        result.plot(out / "result.png")
+    print(result.summary())
+    print(f"  wrote {out}/results.npz, results.csv, metrics.json, result.png")
+    if failed is not None:
+        print(f"gtc: error: {failed}", file=sys.stderr)
+        return 1
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog="gtc",
@@ -137,6 +162,12 @@ def main(argv=None) -> int:
     p.add_argument("--repetitions", type=int, default=31, help="timing repetitions (default 31)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=_info)
+
+    p = sub.add_parser("simulate", help="run a scenario file (TOML): results, a plot and a summary")
+    p.add_argument("scenario", help="scenario file (see gtc.scenario_file for the keys)")
+    p.add_argument("--out", default="out", help="output folder (default: out)")
+    p.add_argument("--duration", type=float, help="override the file's duration [s]")
+    p.set_defaults(func=_simulate)
 
     args = parser.parse_args(argv)
     try:

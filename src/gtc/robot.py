@@ -14,6 +14,7 @@ must not be used from two threads at once.
 from __future__ import annotations
 
 import os
+from pathlib import Path
 from typing import Optional, Sequence
 
 import numpy as np
@@ -28,11 +29,13 @@ _REFERENCES = ("local_world_aligned", "world", "local")
 class Robot:
     """A fixed-base arm: model, limits and dynamics (see module docstring)."""
 
-    def __init__(self, core: _core.Robot, source: str):
+    def __init__(self, core: _core.Robot, source: str, urdf_xml: Optional[str] = None, build_args: Optional[dict] = None):
         self._core = core
         self._ws = _core.Workspace(core)
         self._source = source
         self._nv = core.nv
+        self._urdf_xml = urdf_xml
+        self._build_args = dict(build_args or {})
 
     # construction -----------------------------------------------------------
 
@@ -75,7 +78,26 @@ class Robot:
                 raise ValueError(f"armature: expected a scalar or shape (nv,), got {a.shape}")
         build = _core.Robot.from_urdf_string if is_xml else _core.Robot.from_urdf_file
         core = build(urdf if is_xml else os.fspath(urdf), locked_joints, positions, ee_frame or "", a)
-        return cls(core, "URDF string" if is_xml else os.fspath(urdf))
+        xml = urdf if is_xml else Path(os.fspath(urdf)).read_text()
+        args = dict(locked_joints=locked_joints, locked_positions=positions, ee_frame=ee_frame, armature=a)
+        return cls(core, "URDF string" if is_xml else os.fspath(urdf), xml, args)
+
+    @property
+    def urdf(self) -> str:
+        """The URDF XML this robot was built from."""
+        return self._urdf_xml
+
+    def rebuilt(self, urdf: str, *, armature=None, source: Optional[str] = None) -> "Robot":
+        """A robot from another URDF with this one's locked joints and end-effector
+        frame (and armature, unless given): e.g. a perturbed plant model."""
+        args = dict(self._build_args)
+        if armature is not None:
+            args["armature"] = armature
+        elif args.get("armature") is not None and len(args["armature"]) == 0:
+            args["armature"] = None
+        robot = Robot.from_urdf(urdf, **args)
+        robot._source = source or f"rebuilt from {self._source}"
+        return robot
 
     @classmethod
     def lwr4plus(cls, inertia: str = "identified", *, armature=None) -> "Robot":
@@ -237,6 +259,10 @@ class Robot:
         rows (linear; angular), in `reference`: "local_world_aligned"
         (default), "world" or "local"."""
         return _core.frame_jacobian(self._core, self._ws, self._v("q", q), self._frame(frame), reference)
+
+    def frame_position(self, q, frame=None) -> np.ndarray:
+        """World position of a frame's origin [m], (3,)."""
+        return _core.frame_position(self._core, self._ws, self._v("q", q), self._frame(frame))
 
     def frame_jdot_qd(self, q, qd, frame=None, reference: str = "local_world_aligned") -> np.ndarray:
         """J_dot(q, qd) qd of a frame, (6,): the frame acceleration at qdd = 0

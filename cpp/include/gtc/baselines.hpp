@@ -15,15 +15,16 @@
 #pragma once
 
 #include "gtc/dynamics.hpp"
+#include "gtc/joint_controller.hpp"
 
 namespace gtc {
 
-class ComputedTorque {
+class ComputedTorque : public JointController {
  public:
   ComputedTorque(const Robot& robot, const Eigen::VectorXd& Kp, const Eigen::VectorXd& Kd);
   Status torque(const VectorIn& q, const VectorIn& qd, const VectorIn& q_des,
-                const VectorIn& qd_des, const VectorIn& qdd_des, VectorOut tau) noexcept;
-  const Robot& robot() const noexcept { return robot_; }
+                const VectorIn& qd_des, const VectorIn& qdd_des, VectorOut tau) noexcept override;
+  const Robot& robot() const noexcept override { return robot_; }
 
  private:
   const Robot& robot_;
@@ -31,12 +32,12 @@ class ComputedTorque {
   Eigen::VectorXd Kp_, Kd_, a_;
 };
 
-class PDGravity {
+class PDGravity : public JointController {
  public:
   PDGravity(const Robot& robot, const Eigen::VectorXd& K, const Eigen::VectorXd& D);
   Status torque(const VectorIn& q, const VectorIn& qd, const VectorIn& q_des,
-                const VectorIn& qd_des, const VectorIn& qdd_des, VectorOut tau) noexcept;
-  const Robot& robot() const noexcept { return robot_; }
+                const VectorIn& qd_des, const VectorIn& qdd_des, VectorOut tau) noexcept override;
+  const Robot& robot() const noexcept override { return robot_; }
 
  private:
   const Robot& robot_;

@@ -21,6 +21,7 @@
 #pragma once
 
 #include "gtc/dynamics.hpp"
+#include "gtc/joint_controller.hpp"
 #include "gtc/robot.hpp"
 #include "gtc/status.hpp"
 
@@ -86,7 +87,7 @@ struct Internals {
   bool V_star_defined = false;  // only for constant diagonal H
 };
 
-class TrackingController {
+class TrackingController : public JointController {
  public:
   // throws std::invalid_argument (shapes, values, no certificate)
   TrackingController(const Robot& robot, const Gains& gains, bool allow_uncertified = false);
@@ -94,7 +95,12 @@ class TrackingController {
   // the GTC torque (12) [Nm], (nv,); fills internals() when with_internals
   Status torque(const VectorIn& q, const VectorIn& qd, const VectorIn& q_des,
                 const VectorIn& qd_des, const VectorIn& qdd_des, VectorOut tau,
-                bool with_internals = false) noexcept;
+                bool with_internals) noexcept;
+  Status torque(const VectorIn& q, const VectorIn& qd, const VectorIn& q_des,
+                const VectorIn& qd_des, const VectorIn& qdd_des,
+                VectorOut tau) noexcept override {
+    return torque(q, qd, q_des, qd_des, qdd_des, tau, false);
+  }
 
   // replace the gains between ticks: re-validated, no allocation; on failure
   // the old gains stay and the GainCheck says why
@@ -106,7 +112,7 @@ class TrackingController {
   Certificate certificate() const noexcept { return certificate_; }
   bool allowUncertified() const noexcept { return allow_uncertified_; }
   const Internals& internals() const noexcept { return internals_; }
-  const Robot& robot() const noexcept { return robot_; }
+  const Robot& robot() const noexcept override { return robot_; }
 
  private:
   void copyGains(const Gains& gains) noexcept;

@@ -70,6 +70,10 @@ Status forwardDynamics(const Robot& robot, Workspace& ws, const VectorIn& q, con
 Status passivityTorque(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
                        const VectorIn& qd_ref, const VectorIn& qdd_ref, VectorOut tau) noexcept;
 
+// world position of a frame's origin [m]
+Status framePosition(const Robot& robot, Workspace& ws, const VectorIn& q,
+                     pinocchio::FrameIndex frame, Eigen::Ref<Eigen::Vector3d> p) noexcept;
+
 // J(q) of a frame, (6, nv), rows (linear; angular)
 Status frameJacobian(const Robot& robot, Workspace& ws, const VectorIn& q,
                      pinocchio::FrameIndex frame, ReferenceFrame reference, MatrixOut J) noexcept;
@@ -94,6 +98,8 @@ void passivityTorque(const Robot& robot, Workspace& ws, const VectorIn& q, const
                      const VectorIn& qd_ref, const VectorIn& qdd_ref, VectorOut tau);
 void forwardDynamics(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
                      const VectorIn& tau, VectorOut qdd);
+void framePosition(const Robot& robot, Workspace& ws, const VectorIn& q,
+                   pinocchio::FrameIndex frame, Eigen::Ref<Eigen::Vector3d> p);
 void frameJacobian(const Robot& robot, Workspace& ws, const VectorIn& q,
                    pinocchio::FrameIndex frame, ReferenceFrame reference, MatrixOut J);
 void frameJdotQd(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,

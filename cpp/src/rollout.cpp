@@ -1,0 +1,132 @@
+#include "gtc/rollout.hpp"
+
+#include <cmath>
+#include <limits>
+
+namespace gtc {
+
+const char* toString(Failure f) noexcept {
+  switch (f) {
+    case Failure::kNone: return "none";
+    case Failure::kNonFiniteState: return "non-finite state";
+    case Failure::kRunaway: return "runaway error";
+    case Failure::kController: return "controller error";
+  }
+  return "unknown";
+}
+
+RolloutLog::RolloutLog(int ticks, int nv)
+    : t(Eigen::VectorXd::Zero(ticks)),
+      V(Eigen::VectorXd::Zero(ticks)),
+      q(RowMatrix::Zero(ticks, nv)),
+      qd(RowMatrix::Zero(ticks, nv)),
+      q_meas(RowMatrix::Zero(ticks, nv)),
+      qd_meas(RowMatrix::Zero(ticks, nv)),
+      q_des(RowMatrix::Zero(ticks, nv)),
+      qd_des(RowMatrix::Zero(ticks, nv)),
+      qdd_des(RowMatrix::Zero(ticks, nv)),
+      tau_cmd(RowMatrix::Zero(ticks, nv)),
+      tau_applied(RowMatrix::Zero(ticks, nv)),
+      tau_ext(RowMatrix::Zero(ticks, nv)),
+      tau_ext_hat(RowMatrix::Zero(ticks, nv)),
+      s(RowMatrix::Zero(ticks, nv)) {}
+
+Status rollout(Plant& plant, JointController& controller, MomentumObserver* observer,
+               const RowMatrixIn& q_des, const RowMatrixIn& qd_des, const RowMatrixIn& qdd_des,
+               const RowMatrixIn& tau_ext, const RolloutOptions& options,
+               RolloutLog& log) noexcept {
+  const int n = plant.robot().nv();
+  const Eigen::Index T = q_des.rows();
+  if (controller.robot().nv() != n || q_des.cols() != n || qd_des.rows() != T ||
+      qd_des.cols() != n || qdd_des.rows() != T || qdd_des.cols() != n || tau_ext.rows() != T ||
+      tau_ext.cols() != n || log.q.rows() != T || log.q.cols() != n)
+    return Status::kInvalidSize;
+  if (observer && observer->robot().nv() != n) return Status::kInvalidSize;
+
+  // the GTC family also reports s and V
+  auto* gtc = dynamic_cast<TrackingController*>(&controller);
+  const bool lyapunov = gtc && options.log_lyapunov;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double dt = plant.options().dt;
+
+  log.ticks = 0;
+  log.failure = Failure::kNone;
+  log.failure_joint = -1;
+  log.saturated_ticks = 0;
+  if (observer) observer->reset(plant.measuredQ(), plant.measuredQd());
+
+  for (Eigen::Index k = 0; k < T; ++k) {
+    const double t = k * dt;
+    const Eigen::VectorXd& qm = plant.measuredQ();
+    const Eigen::VectorXd& qdm = plant.measuredQd();
+    log.t[k] = t;
+    log.q.row(k) = plant.q().transpose();
+    log.qd.row(k) = plant.qd().transpose();
+    log.q_meas.row(k) = qm.transpose();
+    log.qd_meas.row(k) = qdm.transpose();
+    log.q_des.row(k) = q_des.row(k);
+    log.qd_des.row(k) = qd_des.row(k);
+    log.qdd_des.row(k) = qdd_des.row(k);
+
+    // the controller on the measurement
+    auto tau = log.tau_cmd.row(k).transpose();
+    const Status s = lyapunov ? gtc->torque(qm, qdm, q_des.row(k).transpose(),
+                                            qd_des.row(k).transpose(),
+                                            qdd_des.row(k).transpose(), tau, true)
+                              : controller.torque(qm, qdm, q_des.row(k).transpose(),
+                                                  qd_des.row(k).transpose(),
+                                                  qdd_des.row(k).transpose(), tau);
+    if (lyapunov) {
+      log.s.row(k) = gtc->internals().s.transpose();
+      log.V[k] = gtc->internals().V;
+    } else {
+      log.s.row(k).setConstant(nan);
+      log.V[k] = nan;
+    }
+    if (observer) {
+      observer->update(qm, qdm, tau);
+      log.tau_ext_hat.row(k) = observer->estimate().transpose();
+    } else {
+      log.tau_ext_hat.row(k).setConstant(nan);
+    }
+    log.ticks = static_cast<int>(k + 1);
+    if (s != Status::kOk) {
+      log.failure = Failure::kController;
+      log.failure_time = t;
+      log.failure_value = static_cast<double>(s);
+      return Status::kOk;
+    }
+
+    // the plant over one period
+    const Status ps = plant.step(tau, tau_ext.row(k).transpose());
+    log.tau_applied.row(k) = plant.tauApplied().transpose();
+    log.tau_ext.row(k) = plant.tauExt().transpose();
+    if (plant.saturated()) ++log.saturated_ticks;
+    if (ps != Status::kOk) {
+      log.failure = Failure::kNonFiniteState;
+      log.failure_time = t + dt;
+      for (int i = 0; i < n; ++i)
+        if (!std::isfinite(plant.q()[i]) || !std::isfinite(plant.qd()[i])) {
+          log.failure_joint = i;
+          log.failure_value = std::isfinite(plant.q()[i]) ? plant.qd()[i] : plant.q()[i];
+          break;
+        }
+      return Status::kOk;
+    }
+    // runaway: the error after the step, against the next desired sample
+    const Eigen::Index next = k + 1 < T ? k + 1 : k;
+    for (int i = 0; i < n; ++i) {
+      const double e = plant.q()[i] - q_des(next, i);
+      if (std::abs(e) > options.max_error) {
+        log.failure = Failure::kRunaway;
+        log.failure_time = t + dt;
+        log.failure_joint = i;
+        log.failure_value = e;
+        return Status::kOk;
+      }
+    }
+  }
+  return Status::kOk;
+}
+
+}  // namespace gtc

@@ -1,0 +1,318 @@
+"""Scenario files (TOML): every key checked, every error names its key.
+
+    name = "lwr-tracking"
+    duration = 6.0            # [s]
+    dt = 0.001                # control period [s]
+    seed = 0
+    observer_gain = 25.0      # optional, [1/s]
+
+    [robot]                   # model = "lwr4plus" | an example-robot-data name, or urdf = "path"
+    model = "lwr4plus"
+    inertia = "identified"    # lwr4plus only
+    # urdf = "arm.urdf", locked_joints = [...], ee_frame = "...", armature = [...]
+
+    [controller]              # type = "gtc" | "pd_plus" | "slotine_li" | "computed_torque" | "pd_gravity"
+    type = "gtc"
+    H = [50, 50, 50, 20, 10, 5, 5]
+    Omega = 30.0
+    K_over_H = 10.0           # K = K_over_H * H  [1/s]; or K = [...]
+
+    [trajectory]              # type = "sum_of_cosines" | "cosine_blend" | "quintic" | "hold"
+    type = "sum_of_cosines"
+    q0 = [...]
+    amplitudes = [[...]]
+    periods = [3.0]
+
+    [plant]                   # all optional
+    robot = { model = "lwr4plus", inertia = "cad", armature = [...] }
+    mass_scale = 1.0
+    inertia_scale = 1.0
+    payload = { mass = 1.0, com = [0, 0, 0.05] }
+    friction = { viscous = 0.5, coulomb = 0.3, velocity_scale = 0.01 }
+    torque_limits = true
+    measurement = { q_noise_std = 1e-4, velocity = "filtered_difference", velocity_cutoff = 100.0, delay_ticks = 0 }
+    integrator = "rk4"
+    substeps = 1
+    engine = "pinocchio"
+
+    [[disturbances]]          # type = "step" | "ramp" | "pulse" | "push"
+    type = "step"
+    joint = "a2"
+    value = 20.0
+    t_start = 1.0
+    t_end = 3.0
+
+Relative URDF paths are relative to the file.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from . import control, disturbances, plant, trajectory
+from .robot import Robot
+from .robots import examples
+from .simulation import Scenario
+
+
+class ScenarioFileError(ValueError):
+    """A scenario file that cannot be read: the message names the key."""
+
+
+class _Table:
+    """A TOML table read key by key; leftovers are unknown keys."""
+
+    def __init__(self, path: str, data):
+        if not isinstance(data, dict):
+            raise ScenarioFileError(f"{path}: expected a table, got {type(data).__name__}")
+        self.path, self.data, self.used = path, data, set()
+
+    def key(self, k):
+        return f"{self.path}.{k}" if self.path else k
+
+    def has(self, k):
+        return k in self.data
+
+    def raw(self, k, default=None, required=False):
+        if k not in self.data:
+            if required:
+                raise ScenarioFileError(f"{self.key(k)}: required key is missing")
+            return default
+        self.used.add(k)
+        return self.data[k]
+
+    def number(self, k, default=None, required=False, positive=False):
+        v = self.raw(k, default, required)
+        if v is None:
+            return None
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ScenarioFileError(f"{self.key(k)}: expected a number, got {v!r}")
+        if positive and not v > 0:
+            raise ScenarioFileError(f"{self.key(k)}: expected a number > 0, got {v!r}")
+        return float(v)
+
+    def integer(self, k, default=None):
+        v = self.raw(k, default)
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise ScenarioFileError(f"{self.key(k)}: expected a whole number, got {v!r}")
+        return v
+
+    def string(self, k, default=None, required=False, choices=None):
+        v = self.raw(k, default, required)
+        if v is None:
+            return None
+        if not isinstance(v, str):
+            raise ScenarioFileError(f"{self.key(k)}: expected a string, got {v!r}")
+        if choices is not None and v not in choices:
+            raise ScenarioFileError(f"{self.key(k)}: expected one of {', '.join(map(repr, choices))}, got {v!r}")
+        return v
+
+    def boolean(self, k, default=None):
+        v = self.raw(k, default)
+        if not isinstance(v, bool):
+            raise ScenarioFileError(f"{self.key(k)}: expected true or false, got {v!r}")
+        return v
+
+    def vector(self, k, n=None, default=None, required=False, scalar_ok=True):
+        v = self.raw(k, default, required)
+        if v is None:
+            return None
+        if scalar_ok and isinstance(v, (int, float)) and not isinstance(v, bool):
+            return float(v) if n is None else np.full(n, float(v))
+        try:
+            a = np.asarray(v, dtype=float)
+        except (TypeError, ValueError):
+            a = None
+        if a is None or a.ndim != 1 or (n is not None and a.size != n):
+            want = f"a list of {n} numbers" if n is not None else "a list of numbers"
+            raise ScenarioFileError(f"{self.key(k)}: expected {want}{' or a number' if scalar_ok else ''}, got {v!r}")
+        return a
+
+    def matrix(self, k, cols, required=False):
+        v = self.raw(k, None, required)
+        try:
+            a = np.asarray(v, dtype=float)
+        except (TypeError, ValueError):
+            a = None
+        if a is None or a.ndim != 2 or a.shape[1] != cols:
+            raise ScenarioFileError(f"{self.key(k)}: expected a list of lists of {cols} numbers, got {v!r}")
+        return a
+
+    def table(self, k, required=False):
+        v = self.raw(k, None, required)
+        return None if v is None else _Table(self.key(k), v)
+
+    def done(self):
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            where = self.path or "the top level"
+            raise ScenarioFileError(f"{self.key(unknown[0])}: unknown key in {where}")
+
+
+def _robot(t: _Table, base: Path) -> Robot:
+    arm = t.vector("armature", default=None)
+    if t.has("urdf"):
+        path = Path(t.string("urdf"))
+        path = path if path.is_absolute() else base / path
+        locked = t.raw("locked_joints", [])
+        if not isinstance(locked, list) or not all(isinstance(x, str) for x in locked):
+            raise ScenarioFileError(f"{t.key('locked_joints')}: expected a list of joint names, got {locked!r}")
+        r = Robot.from_urdf(path, locked_joints=locked, ee_frame=t.string("ee_frame"), armature=arm)
+    else:
+        model = t.string("model", required=True, choices=("lwr4plus",) + examples.NAMES)
+        if model == "lwr4plus":
+            r = Robot.lwr4plus(t.string("inertia", "identified", choices=("identified", "cad")), armature=arm)
+        else:
+            r = Robot.example(model, armature=arm)
+    t.done()
+    return r
+
+
+def _controller(t: _Table, robot: Robot):
+    n = robot.nv
+    kind = t.string("type", required=True, choices=("gtc", "pd_plus", "slotine_li", "computed_torque", "pd_gravity"))
+    if kind in ("computed_torque", "pd_gravity"):
+        g1, g2 = ("Kp", "Kd") if kind == "computed_torque" else ("K", "D")
+        a, b = t.vector(g1, n, required=True), t.vector(g2, n, required=True)
+        t.done()
+        cls = control.ComputedTorque if kind == "computed_torque" else control.PDGravity
+        return cls(robot, **{g1: a, g2: b})
+    allow = t.boolean("allow_uncertified", False)
+    if kind == "pd_plus":
+        K, D = t.vector("K", n, required=True), t.vector("D", n, required=True)
+        t.done()
+        return control.PDPlus(robot, K=K, D=D, allow_uncertified=allow)
+    Omega = t.vector("Omega", n, required=True)
+    alpha = t.number("alpha", positive=True)
+    H = control.InertiaScaled(alpha, t.number("beta", 0.0)) if alpha is not None else t.vector("H", n, required=True)
+    if kind == "slotine_li":
+        t.done()
+        return control.SlotineLi(robot, Omega=Omega, H=H, allow_uncertified=allow)
+    if t.has("K_over_H"):
+        if isinstance(H, control.InertiaScaled):
+            raise ScenarioFileError(f"{t.key('K_over_H')}: needs a diagonal H, not alpha")
+        K = t.number("K_over_H") * H
+    else:
+        K = t.vector("K", n, required=True)
+    t.done()
+    return control.GTC(robot, K=K, Omega=Omega, H=H, allow_uncertified=allow)
+
+
+def _trajectory(t: _Table, n: int, duration: float):
+    kind = t.string("type", required=True, choices=("sum_of_cosines", "cosine_blend", "quintic", "hold"))
+    if kind == "hold":
+        tr = trajectory.Hold(t.vector("q", n, required=True, scalar_ok=False))
+    elif kind == "sum_of_cosines":
+        tr = trajectory.SumOfCosines(
+            t.vector("q0", n, required=True, scalar_ok=False), t.matrix("amplitudes", n, required=True),
+            t.vector("periods", required=True, scalar_ok=False), t.number("duration", duration),
+        )
+    else:
+        cls = trajectory.CosineBlend if kind == "cosine_blend" else trajectory.Quintic
+        tr = cls(t.vector("q_start", n, required=True, scalar_ok=False), t.vector("q_end", n, required=True, scalar_ok=False), t.number("duration", duration))
+    t.done()
+    return tr
+
+
+def _plant(t: _Table, n: int, base: Path) -> plant.PlantSpec:
+    kw = {}
+    if t.has("robot"):
+        kw["robot"] = _robot(t.table("robot"), base)
+    for k in ("mass_scale", "inertia_scale"):
+        if t.has(k):
+            kw[k] = t.number(k, positive=True)
+    if t.has("payload"):
+        p = t.table("payload")
+        kw["payload"] = plant.Payload(p.number("mass", required=True, positive=True), tuple(p.vector("com", 3, (0, 0, 0.05), scalar_ok=False)), None, p.string("link"))
+        p.done()
+    if t.has("friction"):
+        f = t.table("friction")
+        kw["friction"] = plant.Friction(f.vector("viscous", n, 0.0), f.vector("coulomb", n, 0.0), f.number("velocity_scale", 0.01, positive=True))
+        f.done()
+    if t.has("torque_limits"):
+        v = t.raw("torque_limits")
+        kw["torque_limits"] = v if isinstance(v, bool) else t.vector("torque_limits", n)
+    if t.has("measurement"):
+        m = t.table("measurement")
+        kw["measurement"] = plant.Measurement(
+            m.number("q_noise_std", 0.0), m.string("velocity", "true", choices=plant.VELOCITY_SENSORS),
+            m.number("qd_noise_std", 0.0), m.number("velocity_cutoff", 100.0, positive=True), m.integer("delay_ticks", 0),
+        )
+        m.done()
+    if t.has("integrator"):
+        kw["integrator"] = t.string("integrator", choices=plant.INTEGRATORS)
+    if t.has("substeps"):
+        kw["substeps"] = t.integer("substeps")
+    if t.has("engine"):
+        kw["engine"] = t.string("engine", choices=plant.ENGINES)
+    t.done()
+    return plant.PlantSpec(**kw)
+
+
+def _disturbance(t: _Table, robot: Robot):
+    kind = t.string("type", required=True, choices=("step", "ramp", "pulse", "push"))
+    if kind == "push":
+        d = disturbances.FramePush(
+            t.string("frame", required=True), tuple(t.vector("force", 3, (0, 0, 0), scalar_ok=False)),
+            t.number("stiffness", 0.0), t.number("damping", 0.0),
+            None if not t.has("anchor") else tuple(t.vector("anchor", 3, scalar_ok=False)),
+            t.number("t_start", 0.0), t.number("t_end", math.inf),
+        )
+    else:
+        joint = t.raw("joint", required=True)
+        if not isinstance(joint, (str, int)) or isinstance(joint, bool):
+            raise ScenarioFileError(f"{t.key('joint')}: expected a joint name or index, got {joint!r}")
+        try:
+            disturbances._joint_index(robot, joint)
+        except ValueError as e:
+            raise ScenarioFileError(f"{t.key('joint')}: {str(e).removeprefix('joint: ')}") from None
+        value = t.number("value", required=True)
+        if kind == "step":
+            d = disturbances.Step(joint, value, t.number("t_start", 0.0), t.number("t_end", math.inf))
+        elif kind == "ramp":
+            d = disturbances.Ramp(joint, value, t.number("t_start", required=True), t.number("t_rise", required=True, positive=True), t.number("t_end", math.inf))
+        else:
+            d = disturbances.Pulse(joint, value, t.number("t_start", required=True), t.number("width", required=True, positive=True))
+    t.done()
+    return d
+
+
+def load_scenario(path, *, duration=None) -> Scenario:
+    """Read a scenario file; `duration` [s] overrides the file's (e.g. for a short check)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioFileError(f"{path}: not valid TOML: {e}") from None
+    top = _Table("", data)
+    name = top.string("name", path.stem)
+    file_duration = top.number("duration", required=True, positive=True)
+    dt = top.number("dt", 1e-3, positive=True)
+    seed = top.integer("seed", 0)
+    observer_gain = top.number("observer_gain", None, positive=True)
+    max_error = top.number("max_error", 1.0, positive=True)
+    try:
+        robot = _robot(top.table("robot", required=True), path.parent)
+        ctrl = _controller(top.table("controller", required=True), robot)
+        traj = _trajectory(top.table("trajectory", required=True), robot.nv, file_duration)
+        plant_spec = _plant(top.table("plant"), robot.nv, path.parent) if top.has("plant") else plant.PlantSpec()
+        dist = top.raw("disturbances", [])
+        if not isinstance(dist, list):
+            raise ScenarioFileError(f"disturbances: expected an array of tables ([[disturbances]]), got {dist!r}")
+        dist = [_disturbance(_Table(f"disturbances[{i}]", d), robot) for i, d in enumerate(dist)]
+    except ScenarioFileError:
+        raise
+    except ValueError as e:  # a library check: prefix the file
+        raise ScenarioFileError(f"{path}: {e}") from None
+    top.done()
+    return Scenario(
+        robot=robot, controller=ctrl, trajectory=traj, duration=file_duration if duration is None else float(duration),
+        plant=plant_spec, disturbances=tuple(dist), dt=dt, seed=seed, observer_gain=observer_gain,
+        max_error=max_error, name=name,
+    )

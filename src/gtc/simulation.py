@@ -1,0 +1,350 @@
+"""Closed-loop simulation: a Scenario in, a Result out.
+
+    scenario = gtc.Scenario(
+        robot=robot,                                  # the controller's model
+        controller=gtc.GTC(robot, K=..., Omega=30.0, H=H),
+        trajectory=gtc.SumOfCosines(q0, amplitudes, periods, duration=6.0),
+        duration=6.0,
+        plant=gtc.PlantSpec(robot=plant_robot, friction=gtc.Friction(viscous=0.5)),
+        disturbances=[gtc.Step("a2", 20.0, 1.0, 3.0)],
+        observer_gain=25.0,
+    )
+    result = gtc.simulate(scenario)
+    result.metrics["rms_q_err"], result.plot(), result.save("out/")
+
+The built-in controllers run entirely in C++ (controller at dt with a
+zero-order hold, plant integrated by the core, logs preallocated). Any other
+controller -- an object with torque(q, qd, q_des, qd_des, qdd_des) or a
+callable f(t, q, qd, q_des, qd_des, qdd_des) -> tau -- runs from a Python loop
+over the same C++ plant: slower, same logs. The same scenario and seed give
+bit-identical results.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Optional, Sequence
+
+import numpy as np
+
+from . import _core
+from .control import GTC, _Baseline
+from .disturbances import joint_torque_table, springs
+from .observer import MomentumObserver
+from .plant import INTEGRATORS, VELOCITY_SENSORS, PlantSpec, _nonneg
+from .robot import Robot
+from .trajectory import Trajectory
+
+
+class SimulationError(RuntimeError):
+    """A rollout that stopped (non-finite state, runaway error, controller
+    error); `.result` holds the log up to that point."""
+
+    def __init__(self, message: str, result: "Result"):
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass(frozen=True)
+class Scenario:
+    robot: Robot
+    controller: Any
+    trajectory: Trajectory
+    duration: float  # [s]
+    plant: PlantSpec = field(default_factory=PlantSpec)
+    disturbances: Sequence[Any] = ()
+    dt: float = 1e-3  # control period [s]
+    seed: int = 0
+    observer_gain: Optional[float] = None  # K_O [1/s]; None: no observer
+    q0: Optional[np.ndarray] = None  # initial position; default: the trajectory at t = 0
+    qd0: Optional[np.ndarray] = None
+    max_error: float = 1.0  # [rad]: a larger |q - q_des| on any joint stops the run
+    log_lyapunov: bool = True  # s and V for the GTC family (a CRBA per tick)
+    name: str = "scenario"
+
+    def __post_init__(self):
+        if not isinstance(self.robot, Robot):
+            raise ValueError(f"robot: expected a gtc.Robot, got {type(self.robot).__name__}")
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"duration: expected a finite value > 0 [s], got {self.duration}")
+        if not (np.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"dt: expected a finite value > 0 [s], got {self.dt}")
+        if self.trajectory.nv != self.robot.nv:
+            raise ValueError(f"trajectory: expected {self.robot.nv} joints, got {self.trajectory.nv}")
+        if not (self.max_error > 0):
+            raise ValueError(f"max_error: expected > 0 [rad], got {self.max_error}")
+
+
+@dataclass(frozen=True)
+class Result:
+    """One rollout: arrays per control tick (row k at t[k] = k dt, before its step)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    q_meas: np.ndarray
+    qd_meas: np.ndarray
+    q_des: np.ndarray
+    qd_des: np.ndarray
+    qdd_des: np.ndarray
+    tau_cmd: np.ndarray
+    tau_applied: np.ndarray
+    tau_ext: np.ndarray
+    tau_ext_hat: np.ndarray  # NaN without an observer
+    s: np.ndarray  # sliding variable; NaN for controllers outside the GTC family
+    V: np.ndarray  # V_GTC of (15); NaN likewise
+    joint_names: tuple
+    success: bool
+    message: str
+    saturated_ticks: int
+    saturated_ticks_per_joint: np.ndarray
+    name: str = "scenario"
+
+    UNITS = {
+        "t": "s", "q": "rad", "qd": "rad/s", "q_meas": "rad", "qd_meas": "rad/s", "q_des": "rad",
+        "qd_des": "rad/s", "qdd_des": "rad/s^2", "tau_cmd": "Nm", "tau_applied": "Nm", "tau_ext": "Nm",
+        "tau_ext_hat": "Nm", "s": "rad/s", "V": "J",
+    }
+    ARRAYS = tuple(UNITS)
+
+    @property
+    def q_err(self) -> np.ndarray:
+        return self.q - self.q_des
+
+    @property
+    def qd_err(self) -> np.ndarray:
+        return self.qd - self.qd_des
+
+    @property
+    def metrics(self) -> dict:
+        """RMS and maximum of ||q_err|| and ||qd_err|| (Euclidean over joints), per
+        joint too, torque peaks, saturation, V at the start and end."""
+        e, ed = self.q_err, self.qd_err
+        ne, ned = np.linalg.norm(e, axis=1), np.linalg.norm(ed, axis=1)
+        rms = lambda x: float(np.sqrt(np.mean(x**2))) if x.size else math.nan
+        return {
+            "rms_q_err": rms(ne),
+            "max_q_err": float(ne.max()) if ne.size else math.nan,
+            "rms_qd_err": rms(ned),
+            "max_qd_err": float(ned.max()) if ned.size else math.nan,
+            "rms_q_err_per_joint": np.sqrt(np.mean(e**2, axis=0)).tolist(),
+            "max_q_err_per_joint": np.abs(e).max(axis=0).tolist() if e.size else [],
+            "rms_qd_err_per_joint": np.sqrt(np.mean(ed**2, axis=0)).tolist(),
+            "tau_peak_per_joint": np.abs(self.tau_applied).max(axis=0).tolist() if e.size else [],
+            "saturated_ticks": int(self.saturated_ticks),
+            "V_start": float(self.V[0]) if self.V.size else math.nan,
+            "V_end": float(self.V[-1]) if self.V.size else math.nan,
+            "ticks": int(self.t.size),
+            "success": bool(self.success),
+        }
+
+    def summary(self) -> str:
+        m = self.metrics
+        lines = [
+            f"{self.name}: {'ok' if self.success else 'FAILED: ' + self.message}",
+            f"  {m['ticks']} ticks ({self.t[-1] if self.t.size else 0:.3f} s)",
+            f"  ||q_err||  RMS {m['rms_q_err']:.3e} rad    max {m['max_q_err']:.3e} rad",
+            f"  ||qd_err|| RMS {m['rms_qd_err']:.3e} rad/s  max {m['max_qd_err']:.3e} rad/s",
+            "  torque peaks [Nm]: " + ", ".join(f"{n} {v:.1f}" for n, v in zip(self.joint_names, m["tau_peak_per_joint"])),
+            f"  saturated ticks: {m['saturated_ticks']}",
+        ]
+        return "\n".join(lines)
+
+    def to_pandas(self):
+        """A DataFrame, one row per tick, columns like q_err[a2] (needs pandas)."""
+        import pandas as pd
+
+        cols = {"t": self.t, "V": self.V}
+        for name in self.ARRAYS:
+            if name in ("t", "V"):
+                continue
+            arr = getattr(self, name)
+            for j, joint in enumerate(self.joint_names):
+                cols[f"{name}[{joint}]"] = arr[:, j]
+        return pd.DataFrame(cols)
+
+    def save(self, directory) -> Path:
+        """results.npz, results.csv and metrics.json in `directory`, written to a
+        temporary folder first and moved in whole: nothing is left half-written."""
+        directory = Path(directory)
+        directory.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".gtc-", dir=directory.parent))
+        try:
+            np.savez(tmp / "results.npz", joint_names=np.array(self.joint_names), **{k: getattr(self, k) for k in self.ARRAYS})
+            header = ["t"] + [f"{k}[{j}]" for k in self.ARRAYS if k not in ("t", "V") for j in self.joint_names] + ["V"]
+            cols = [self.t[:, None]] + [getattr(self, k) for k in self.ARRAYS if k not in ("t", "V")] + [self.V[:, None]]
+            np.savetxt(tmp / "results.csv", np.hstack(cols), delimiter=",", header=",".join(header), comments="")
+            meta = dict(self.metrics, name=self.name, message=self.message, joint_names=list(self.joint_names), units=self.UNITS)
+            (tmp / "metrics.json").write_text(json.dumps(meta, indent=2))
+            if directory.exists():
+                shutil.rmtree(directory)
+            os.replace(tmp, directory)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        return directory
+
+    def plot(self, path=None):
+        """Errors, torques and V over time (matplotlib); saved to `path` if given."""
+        from .plots import plot_result
+
+        return plot_result(self, path)
+
+
+def _plant_core(scenario: Scenario, plant_robot: Robot, q0: np.ndarray):
+    spec = scenario.plant
+    n = plant_robot.nv
+    fr = spec.friction
+    if spec.torque_limits is True:
+        limits = plant_robot.torque_limit
+    elif spec.torque_limits is False or spec.torque_limits is None:
+        limits = np.zeros(0)
+    else:
+        limits = _nonneg("torque_limits", spec.torque_limits, n)
+    m = spec.measurement
+    return _core.Plant(
+        plant_robot._core,
+        float(scenario.dt),
+        int(spec.substeps),
+        INTEGRATORS.index(spec.integrator),
+        np.zeros(0) if fr is None else _nonneg("friction.viscous", fr.viscous, n),
+        np.zeros(0) if fr is None else _nonneg("friction.coulomb", fr.coulomb, n),
+        0.01 if fr is None else float(fr.velocity_scale),
+        limits,
+        float(m.q_noise_std),
+        float(m.qd_noise_std),
+        VELOCITY_SENSORS.index(m.velocity),
+        float(m.velocity_cutoff),
+        int(m.delay_ticks),
+        springs(plant_robot, scenario.disturbances, q0),
+        int(scenario.seed),
+    )
+
+
+def _python_torque(controller) -> Callable:
+    if hasattr(controller, "torque"):
+        return lambda t, q, qd, qr, qdr, qddr: controller.torque(q, qd, qr, qdr, qddr, **({"t": t} if isinstance(controller, GTC) else {}))
+    if callable(controller):
+        return controller
+    raise ValueError(
+        f"controller: expected a gtc controller, an object with torque(q, qd, q_des, qd_des, qdd_des) or a callable, got {type(controller).__name__}"
+    )
+
+
+def simulate(scenario: Scenario, *, raise_on_failure: bool = True) -> Result:
+    """Run one rollout (see module docstring). A stopped run raises
+    SimulationError with the partial Result, unless raise_on_failure=False."""
+    sc = scenario
+    robot = sc.robot
+    n = robot.nv
+    T = int(round(sc.duration / sc.dt))
+    t = np.arange(T) * sc.dt
+    q_des, qd_des, qdd_des = (np.ascontiguousarray(a) for a in sc.trajectory.sample(t))
+    q0 = q_des[0].copy() if sc.q0 is None else np.asarray(sc.q0, dtype=float)
+    qd0 = qd_des[0].copy() if sc.qd0 is None else np.asarray(sc.qd0, dtype=float)
+    plant_robot = sc.plant.plant_robot(robot)
+    if plant_robot.nv != n:
+        raise ValueError(f"plant.robot: expected {n} joints like the controller's model, got {plant_robot.nv}")
+    tau_ext = np.ascontiguousarray(joint_torque_table(plant_robot, sc.disturbances, t))
+
+    if sc.plant.engine == "mujoco":
+        from .mujoco_plant import simulate_mujoco
+
+        log = simulate_mujoco(sc, plant_robot, q0, qd0, q_des, qd_des, qdd_des, tau_ext)
+    else:
+        plant = _plant_core(sc, plant_robot, q0)
+        plant.reset(q0, qd0)
+        observer = None if sc.observer_gain is None else MomentumObserver(robot, gain=sc.observer_gain, dt=sc.dt)
+        native = isinstance(sc.controller, (GTC, _Baseline)) and sc.controller.robot is robot
+        native = native and not (isinstance(sc.controller, GTC) and sc.controller._beta_fn is not None)
+        if native:
+            log = _core.rollout(
+                plant, sc.controller._core, None if observer is None else observer._core,
+                q_des, qd_des, qdd_des, tau_ext, float(sc.max_error), bool(sc.log_lyapunov),
+            )
+        else:
+            log = _python_rollout(sc, plant, observer, q_des, qd_des, qdd_des, tau_ext)
+    return _result(sc, log, raise_on_failure)
+
+
+def _python_rollout(sc, plant, observer, q_des, qd_des, qdd_des, tau_ext) -> dict:
+    """The same loop as gtc::rollout, in Python, for any controller."""
+    T, n = q_des.shape
+    torque = _python_torque(sc.controller)
+    gtc_family = isinstance(sc.controller, GTC) and sc.log_lyapunov
+    log = {k: np.zeros((T, n)) for k in ("q", "qd", "q_meas", "qd_meas", "q_des", "qd_des", "qdd_des", "tau_cmd", "tau_applied", "tau_ext", "tau_ext_hat", "s")}
+    log["t"], log["V"] = np.zeros(T), np.zeros(T)
+    failure, f_time, f_joint, f_value, saturated = "none", 0.0, -1, 0.0, 0
+    if observer is not None:
+        observer.reset(plant.measured_q, plant.measured_qd)
+    k = -1
+    for k in range(T):
+        t = k * sc.dt
+        qm, qdm = plant.measured_q, plant.measured_qd
+        log["t"][k] = t
+        for name, v in (("q", plant.q), ("qd", plant.qd), ("q_meas", qm), ("qd_meas", qdm), ("q_des", q_des[k]), ("qd_des", qd_des[k]), ("qdd_des", qdd_des[k])):
+            log[name][k] = v
+        try:
+            if gtc_family:
+                tau, internals = sc.controller.torque_and_internals(qm, qdm, q_des[k], qd_des[k], qdd_des[k], t=t)
+                log["s"][k], log["V"][k] = internals.s, internals.V
+            else:
+                tau = np.asarray(torque(t, qm, qdm, q_des[k], qd_des[k], qdd_des[k]), dtype=float)
+                log["s"][k], log["V"][k] = np.nan, np.nan
+            if tau.shape != (n,) or not np.all(np.isfinite(tau)):
+                raise ValueError(f"controller returned {tau!r}: expected {n} finite torques")
+        except ValueError as e:
+            log["tau_cmd"][k] = np.nan
+            failure, f_time, f_value = "controller error", t, math.nan
+            message = str(e)
+            break
+        log["tau_cmd"][k] = tau
+        log["tau_ext_hat"][k] = np.nan if observer is None else observer.update(qm, qdm, tau)
+        ok = plant.step(tau, tau_ext[k])
+        log["tau_applied"][k], log["tau_ext"][k] = plant.tau_applied, plant.tau_ext
+        saturated += bool(plant.saturated)
+        if not ok:
+            bad = np.flatnonzero(~(np.isfinite(plant.q) & np.isfinite(plant.qd)))
+            failure, f_time = "non-finite state", t + sc.dt
+            f_joint = int(bad[0]) if bad.size else -1
+            f_value = float(plant.q[f_joint] if not np.isfinite(plant.q[f_joint]) else plant.qd[f_joint]) if bad.size else math.nan
+            break
+        e = plant.q - q_des[min(k + 1, T - 1)]
+        over = np.flatnonzero(np.abs(e) > sc.max_error)
+        if over.size:
+            failure, f_time, f_joint, f_value = "runaway error", t + sc.dt, int(over[0]), float(e[over[0]])
+            break
+    ticks = k + 1
+    out = {name: v[:ticks] for name, v in log.items()}
+    out.update(ticks=ticks, failure=failure, failure_time=f_time, failure_joint=f_joint, failure_value=f_value,
+               saturated_ticks=saturated, saturated_ticks_per_joint=np.asarray(plant.saturated_ticks))
+    return out
+
+
+def _result(sc: Scenario, log: dict, raise_on_failure: bool) -> Result:
+    names = tuple(sc.robot.joint_names)
+    failure = log["failure"]
+    if failure == "none":
+        message = ""
+    else:
+        joint = log["failure_joint"]
+        where = f" on joint {names[joint]} (index {joint}), value {log['failure_value']:.6g}" if joint >= 0 else ""
+        message = f"{failure} at t = {log['failure_time']:.4f} s{where}"
+    res = Result(
+        **{k: np.asarray(log[k]) for k in Result.ARRAYS},
+        joint_names=names,
+        success=failure == "none",
+        message=message,
+        saturated_ticks=int(log["saturated_ticks"]),
+        saturated_ticks_per_joint=np.asarray(log["saturated_ticks_per_joint"]),
+        name=sc.name,
+    )
+    if failure != "none" and raise_on_failure:
+        raise SimulationError(f"{sc.name}: {message}", res)
+    return res
