@@ -100,4 +100,7 @@ if(GTC_BUILD_TESTS)
       -DGTC_URDF=${GTC_CMEEL_PREFIX}/share/example-robot-data/robots/panda_description/urdf/panda.urdf
       -P ${CMAKE_CURRENT_SOURCE_DIR}/cpp/tests/consumer.cmake)
   set_tests_properties(cpp_package_consumer PROPERTIES TIMEOUT 600)
+  # the C++ benchmark (run by make bench, smoke-tested by pytest)
+  add_executable(bench_core benchmarks/bench_core.cpp)
+  target_link_libraries(bench_core PRIVATE gtc_core)
 endif()

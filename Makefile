@@ -44,8 +44,7 @@ test-python: install
 test: test-cpp test-python
 
 bench: install
-	$(VENV)/bin/gtc info lwr4plus --repetitions 101
-	$(VENV)/bin/gtc info panda --repetitions 101
+	$(PY) benchmarks/run.py
 
 clean:
 	rm -rf build

@@ -56,3 +56,15 @@ def test_python_example_loop_runs_and_converges():
     )
     assert res.returncode == 0, res.stdout + res.stderr
     assert "certificate proposition_1" in res.stdout and "max |q_err|" in res.stdout
+
+
+def test_benchmark_smoke_run(tmp_path):
+    """make bench keeps working: a few repetitions, every table present (no timing asserted)."""
+    out = tmp_path / "RESULTS.md"
+    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "run.py"), "--quick", "--out", str(out)],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-2000:]
+    text = out.read_text()
+    for heading in ["One call, panda", "One call, lwr4plus", "Latency of the C++ GTC tick", "Closed loop at 1 kHz, lwr4plus"]:
+        assert heading in text
+    assert "| 0 |" in text  # zero heap allocations in the latency loop

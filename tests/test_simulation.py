@@ -76,7 +76,7 @@ def test_plant_step_matches_an_independent_rk4_with_friction_and_push(robots):
     frame = plant_robot.frame_id("lwr_link_5")
     anchor = np.array([0.2, 0.1, 0.8])
     plant = _core.Plant(plant_robot._core, 1e-3, 3, 0, viscous, coulomb, 0.05, np.zeros(0), 0.0, 0.0, 0, 100.0, 0,
-                        [(frame, anchor, np.zeros(3), 400.0, 15.0, 0.0, 1e300)], 0)
+                        [(frame, anchor, np.zeros(3), 400.0, 15.0, 0.0, 1e300, 0, 0.0)], 0)
     q, qd = Q0 + 0.1, rng.uniform(-1, 1, 7)
     plant.reset(q, qd)
     for _ in range(20):
@@ -164,6 +164,20 @@ def test_payload_and_scaling_change_the_plant_model(robots):
     scaled = gtc.PlantSpec(mass_scale=1.5).plant_robot(robot)
     lever = 0.4 + 0.39 + 0.078 + 0.1
     assert abs(heavy.gravity(q)[1] - scaled.gravity(q)[1]) == pytest.approx(2.0 * 9.81 * lever, rel=1e-9)
+
+
+@pytest.mark.parametrize("shape, scale", [("step", 1.0), ("ramp", 0.5), ("half_sine", np.sin(np.pi * 0.25))])
+def test_a_frame_force_is_j_transpose_f_with_its_time_shape(robots, shape, scale):
+    robot = robots[1]
+    force = np.array([5.0, -10.0, 20.0])
+    push = gtc.FramePush("lwr_link_7", force=force, t_start=0.1, t_end=0.5, shape=shape, rise=0.2)
+    sc = gtc.Scenario(robot=robot, controller=gtc.PDGravity(robot, K=2000 * np.array(ARMATURE), D=40 * np.array(ARMATURE)),
+                      trajectory=gtc.Hold(Q0), duration=0.3, disturbances=[push])
+    res = gtc.simulate(sc)
+    k = 200  # t = 0.2 s: a ramp of 0.2 s is half way, the half-sine a quarter of its period in
+    J = robot.frame_jacobian(res.q[k], "lwr_link_7")[:3]
+    np.testing.assert_allclose(res.tau_ext[k], J.T @ (scale * force), rtol=1e-12, atol=1e-12)
+    assert np.all(res.tau_ext[:100] == 0)
 
 
 def test_joint_torque_profiles():

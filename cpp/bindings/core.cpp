@@ -358,9 +358,9 @@ NB_MODULE(_core, m) {
       .def_prop_ro("dt", &gtc::MomentumObserver::dt);
 
   // simulation
-  // (frame, anchor, force, stiffness, damping, t_start, t_end)
-  using Spring =
-      std::tuple<std::size_t, Eigen::Vector3d, Eigen::Vector3d, double, double, double, double>;
+  // (frame, anchor, force, stiffness, damping, t_start, t_end, shape, rise)
+  using Spring = std::tuple<std::size_t, Eigen::Vector3d, Eigen::Vector3d, double, double, double,
+                            double, int, double>;
   nb::class_<gtc::Plant>(m, "Plant")
       .def(
           "__init__",
@@ -389,8 +389,13 @@ NB_MODULE(_core, m) {
             o.delay_ticks = delay_ticks;
             for (const Spring& sp : springs) {
               gtc::SpringDamper sd;
+              int shape = 0;
               std::tie(sd.frame, sd.anchor, sd.force, sd.stiffness, sd.damping, sd.t_start,
-                       sd.t_end) = sp;
+                       sd.t_end, shape, sd.rise) = sp;
+              if (shape < 0 || shape > 2)
+                throw std::invalid_argument("shape: expected 0 (step), 1 (ramp) or 2 (half-sine), got " +
+                                            std::to_string(shape));
+              sd.shape = static_cast<gtc::ForceShape>(shape);
               o.springs.push_back(sd);
             }
             o.seed = seed;

@@ -70,6 +70,10 @@ Plant::Plant(const Robot& robot, const PlantOptions& options)
     require(std::isfinite(sd.damping) && sd.damping >= 0,
             name + ".damping: expected a finite value >= 0 [Ns/m], got " + str(sd.damping));
     require(sd.t_end >= sd.t_start, name + ".t_end: expected >= t_start, got " + str(sd.t_end));
+    require(sd.shape != ForceShape::kRamp || sd.rise > 0,
+            name + ".rise: expected > 0 [s] for a ramp, got " + str(sd.rise));
+    require(sd.shape != ForceShape::kHalfSine || std::isfinite(sd.t_end - sd.t_start),
+            name + ".t_end: expected a finite end for a half-sine pulse");
   }
   for (Eigen::VectorXd* v : {&q_, &qd_, &tau_applied_, &tau_ext_, &tau_hold_, &qdd_, &k1q_, &k1v_,
                              &k2q_, &k2v_, &k3q_, &k3v_, &k4q_, &k4v_, &qs_, &vs_, &tmp_,
@@ -157,7 +161,11 @@ void Plant::springTorque(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, do
     // frame origin position (updated by the Jacobian call) and velocity
     const Eigen::Vector3d p = ws_.data.oMf[sd.frame].translation();
     const Eigen::Vector3d v = J_.topRows<3>() * qd;
-    const Eigen::Vector3d F = sd.force - sd.stiffness * (p - sd.anchor) - sd.damping * v;
+    double shape = 1.0;
+    if (sd.shape == ForceShape::kRamp) shape = std::min(1.0, (t - sd.t_start) / sd.rise);
+    if (sd.shape == ForceShape::kHalfSine)
+      shape = std::sin(M_PI * (t - sd.t_start) / (sd.t_end - sd.t_start));
+    const Eigen::Vector3d F = shape * sd.force - sd.stiffness * (p - sd.anchor) - sd.damping * v;
     out.noalias() += J_.topRows<3>().transpose() * F;
   }
 }

@@ -5,10 +5,13 @@ Joint torques with a time profile (held over each control period):
     Ramp(joint, value, t_start, t_rise, t_end=inf)          0 -> value over t_rise, then held
     Pulse(joint, value, t_start, width)                     half-sine of peak `value`
 A force at a frame's origin, mapped to joint torques with J(q)^T at the current state:
-    FramePush(frame, force=(0, 0, 0), stiffness=0, damping=0, anchor=None, t_start=0, t_end=inf)
-        F = force - stiffness (p - anchor) - damping p_dot  [N] in the world frame;
-        anchor defaults to the frame's position at t = 0, so a spring-damper
-        push pulls the arm the way a person would.
+    FramePush(frame, force=(0, 0, 0), stiffness=0, damping=0, anchor=None, t_start=0, t_end=inf,
+              shape="step", rise=0)
+        F = shape(t) force - stiffness (p - anchor) - damping p_dot  [N] in the world frame,
+        for t_start <= t < t_end; shape(t) is 1 ("step"), a linear rise over `rise` [s]
+        ("ramp"), or a half-sine over [t_start, t_end] ("half_sine"); anchor defaults
+        to the frame's position at t = 0, so a spring-damper push pulls the arm the
+        way a person would.
 `joint` is a joint name or index.
 """
 
@@ -90,6 +93,11 @@ class FramePush:
     anchor: Optional[Sequence[float]] = None
     t_start: float = 0.0
     t_end: float = math.inf
+    shape: str = "step"
+    rise: float = 0.0
+
+
+FORCE_SHAPES = ("step", "ramp", "half_sine")
 
 
 def joint_torque_table(robot, disturbances, t: np.ndarray) -> np.ndarray:
@@ -115,5 +123,8 @@ def springs(robot, disturbances, q0: np.ndarray) -> list:
         force = np.asarray(d.force, dtype=float)
         if force.shape != (3,) or anchor.shape != (3,):
             raise ValueError(f"FramePush: expected force and anchor of shape (3,), got {force.shape} and {anchor.shape}")
-        out.append((frame, anchor, force, float(d.stiffness), float(d.damping), float(d.t_start), float(min(d.t_end, 1e300))))
+        if d.shape not in FORCE_SHAPES:
+            raise ValueError(f"FramePush.shape: expected one of {', '.join(map(repr, FORCE_SHAPES))}, got {d.shape!r}")
+        out.append((frame, anchor, force, float(d.stiffness), float(d.damping), float(d.t_start),
+                    float(min(d.t_end, 1e300)), FORCE_SHAPES.index(d.shape), float(d.rise)))
     return out

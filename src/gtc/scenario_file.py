@@ -261,6 +261,7 @@ def _disturbance(t: _Table, robot: Robot):
             t.number("stiffness", 0.0), t.number("damping", 0.0),
             None if not t.has("anchor") else tuple(t.vector("anchor", 3, scalar_ok=False)),
             t.number("t_start", 0.0), t.number("t_end", math.inf),
+            t.string("shape", "step", choices=disturbances.FORCE_SHAPES), t.number("rise", 0.0),
         )
     else:
         joint = t.raw("joint", required=True)

@@ -38,9 +38,17 @@ enum class VelocitySensor : int {
   kFilteredDifference = 2,  // low-pass of (q_meas[k] - q_meas[k-1]) / dt
 };
 
+enum class ForceShape : int {
+  kStep = 0,      // force for t_start <= t < t_end
+  kRamp = 1,      // rises linearly over `rise` [s] from t_start, then held until t_end
+  kHalfSine = 2,  // force sin(pi (t - t_start) / (t_end - t_start))
+};
+
 struct SpringDamper {
   pinocchio::FrameIndex frame = 0;
-  Eigen::Vector3d force = Eigen::Vector3d::Zero();   // [N], world
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();   // [N], world, shaped in time
+  ForceShape shape = ForceShape::kStep;
+  double rise = 0.0;                                 // [s], kRamp
   Eigen::Vector3d anchor = Eigen::Vector3d::Zero();  // [m], world
   double stiffness = 0.0;                            // [N/m]
   double damping = 0.0;                              // [Ns/m]
