@@ -118,6 +118,120 @@ def _info(args) -> int:
     return 0
 
 
+def _parse_gain(name: str, text: str, n: int, H=None) -> np.ndarray:
+    """'1,2,3', '30' or, for K, '100H' / '-30H' (a multiple of H)."""
+    t = text.strip()
+    try:
+        if t.upper().endswith("H"):
+            if H is None or np.ndim(H) != 1:
+                raise ValueError
+            return float(t[:-1] or 1.0) * H
+        vals = [float(x) for x in t.split(",")]
+    except ValueError:
+        raise ValueError(f"--{name}: expected a number, {n} comma-separated numbers{' or a multiple of H like 100H' if name == 'K' else ''}, got {text!r}") from None
+    if len(vals) == 1:
+        return np.full(n, vals[0])
+    if len(vals) != n:
+        raise ValueError(f"--{name}: expected 1 or {n} values, got {len(vals)}")
+    return np.array(vals)
+
+
+def _gains(args) -> int:
+    from . import tuning
+    from .control import GTC, InertiaScaled
+
+    robot = _load_robot(args)
+    n = robot.nv
+    if args.alpha is not None:
+        H = InertiaScaled(args.alpha)
+        Omega = np.full(n, args.alpha) if args.Omega is None else _parse_gain("Omega", args.Omega, n)
+    else:
+        if args.H is None or args.Omega is None:
+            raise ValueError("--H and --Omega: both required (or --alpha for H = alpha M, Omega = alpha)")
+        H = _parse_gain("H", args.H, n)
+        Omega = _parse_gain("Omega", args.Omega, n)
+    design = None
+    if args.K_eff is not None:
+        if args.K is not None:
+            raise ValueError("--K and --K-eff: give one of them")
+        design = tuning.design_stiffness(_parse_gain("K-eff", args.K_eff, n), H, Omega)
+        K = design.K
+    else:
+        if args.K is None:
+            raise ValueError("--K (or --K-eff): required")
+        K = _parse_gain("K", args.K, n, None if isinstance(H, InertiaScaled) else H)
+    q = np.zeros(n) if args.q is None else _parse_gain("q", args.q, n)
+    qd = np.zeros(n) if args.qd is None else _parse_gain("qd", args.qd, n)
+    ctrl = GTC(robot, K=K, Omega=Omega, H=H)  # refuses gains without a certificate
+    eff = tuning.effective_gains(robot, ctrl, q, qd)
+    Keff = tuning.inertia_stiffness(robot, H.alpha, K, q) if isinstance(H, InertiaScaled) else tuning.contact_stiffness(K, H, Omega)
+    rate = tuning.convergence_rate(robot, K, Omega, H) if np.all(K > 0) else None
+    import warnings as _w
+
+    with _w.catch_warnings():
+        _w.simplefilter("ignore")
+        sampled = tuning.sampled_data_margin(robot, H, Omega, args.dt, K=K, warn=False)
+    margin, radius = sampled.ratio, sampled.radius
+    h_diag = np.diag(tuning._H_matrix(robot, H, q))
+    gamma = K / (h_diag * Omega)
+    meaning = {
+        "proposition_1": "K > 0: V_GTC of (15) decays (Prop. 1)",
+        "sliding_variable": "K >= 0: s decays with V = s^T M s / 2, q_err follows through (14) (Remark 2)",
+        "gamma": "H constant diagonal, K = gamma H Omega with gamma > -1: V*_GTC of (23) decays (eq. 26)",
+        "pd_plus": "Omega = 0, K > 0: PD+ (eq. 3)",
+    }
+    info = {
+        "robot": robot.name, "source": robot.source, "joints": robot.joint_names,
+        "K": K.tolist(), "Omega": Omega.tolist(),
+        "H": h_diag.tolist() if not isinstance(H, InertiaScaled) else f"{H.alpha} M(q)",
+        "gamma": gamma.tolist(), "K_eff": Keff.tolist(), "certificate": ctrl.certificate,
+        "certificate_meaning": meaning[ctrl.certificate],
+        "q": q.tolist(), "qd": qd.tolist(), "effective_P": eff.P.tolist(), "effective_D": eff.D.tolist(),
+        "deflection_per_Nm": np.diag(np.linalg.inv(Keff)).tolist() if np.all(np.linalg.eigvalsh((Keff + Keff.T) / 2) > 0) else None,
+        "sampled_data_ratio": margin.tolist(), "sampled_data_radius": radius.tolist(), "dt": args.dt,
+    }
+    if rate is not None:
+        info["convergence"] = {
+            "rate": rate.rate, "rate_s": rate.rate_s, "rate_q": rate.rate_q,
+            "M_min": rate.M_min.value, "M_min_q": rate.M_min.q.tolist(),
+            "M_max": rate.M_max.value, "M_max_q": rate.M_max.q.tolist(), "H_min": rate.H_min, "method": rate.method,
+        }
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    print(f"{robot.name}  ({robot.source})")
+    print(f"  certificate: {ctrl.certificate}: {meaning[ctrl.certificate]}")
+    if design is not None:
+        print(f"  K designed from K_eff by eq. (22): K = K_eff - H Omega")
+    print()
+    print(f"  {'joint':<14}{'K':>10}{'Omega':>8}{'H':>10}{'gamma':>9}{'K_eff':>10}{'defl.':>10}{'dt ratio':>10}{'ZOH radius':>12}")
+    print(f"  {'':<14}{'[Nm/rad]':>10}{'[1/s]':>8}{'[Nms/rad]':>10}{'':>9}{'[Nm/rad]':>10}{'[mrad/Nm]':>10}{'(< 2)':>10}{'(< 1)':>12}")
+    defl = info["deflection_per_Nm"]
+    for j, name in enumerate(robot.joint_names):
+        d = f"{1e3 * defl[j]:10.3f}" if defl is not None else f"{'inf':>10}"
+        print(f"  {name:<14}{K[j]:10.1f}{Omega[j]:8.1f}{h_diag[j]:10.3f}{gamma[j]:9.2f}{Keff[j, j]:10.1f}{d}{margin[j]:10.2f}{radius[j]:12.4f}")
+    print()
+    print(f"  effective gains at q = {np.array2string(q, precision=3)} rad, qd = {np.array2string(qd, precision=3)} rad/s (Table 1, {eff.law}):")
+    print("    diag P [Nm/rad]  " + " ".join(f"{x:9.1f}" for x in np.diag(eff.P)))
+    print("    diag D [Nms/rad] " + " ".join(f"{x:9.2f}" for x in np.diag(eff.D)))
+    if rate is not None:
+        print()
+        print(f"  convergence (17)-(21): V_GTC(t) <= V(0) exp(-{rate.rate:.4g} t)   [1/s]")
+        print(f"    from 2 inf lambda_min(H) / sup lambda_max(M) = {rate.rate_s:.4g} and 2 lambda_min(K Omega) / lambda_max(K) = {rate.rate_q:.4g}")
+        print(f"    inf lambda_min(M) = {rate.M_min.value:.4g} kg m^2 at q = {np.array2string(rate.M_min.q, precision=2)}")
+        print(f"    sup lambda_max(M) = {rate.M_max.value:.4g} kg m^2 at q = {np.array2string(rate.M_max.q, precision=2)}")
+        print(f"    ({rate.method})")
+    else:
+        print()
+        print("  convergence (17)-(21): no rate (needs K > 0)")
+    worst = int(np.argmax(np.maximum(margin / 2, radius)))
+    if margin[worst] >= 1.5 or radius[worst] >= 1.0:
+        print(f"\n  WARNING: on joint {robot.joint_names[worst]} dt (H + M Omega) / M = {margin[worst]:.2f} and the zero-order-hold"
+              f" radius is {radius[worst]:.3f} at dt = {args.dt} s: the sampled loop is at or past its limit"
+              " (lower the gains there, or model the rotor inertia)")
+    return 0
+
+
 def _simulate(args) -> int:
     from pathlib import Path
 
@@ -163,6 +277,23 @@ def main(argv=None) -> int:
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=_info)
 
+    p = sub.add_parser("gains", help="effective gains, contact stiffness, certificate and convergence rate of GTC gains")
+    p.add_argument("--robot", dest="robot", default="lwr4plus", help="'lwr4plus' (default), an example-robot-data arm or a URDF path")
+    p.add_argument("--inertia", default="identified", choices=["identified", "cad"], help="LWR inertial set")
+    p.add_argument("--armature", help="reflected rotor inertia per joint [kg m^2]")
+    p.add_argument("--lock", nargs="*", metavar="JOINT", help=argparse.SUPPRESS)
+    p.add_argument("--ee-frame", help=argparse.SUPPRESS)
+    p.add_argument("--K", help="stiffness [Nm/rad]: values, one value, or a multiple of H (100H, -30H)")
+    p.add_argument("--K-eff", dest="K_eff", help="desired contact stiffness [Nm/rad]: K = K_eff - H Omega (eq. 22)")
+    p.add_argument("--Omega", help="[1/s], values or one value")
+    p.add_argument("--H", help="[Nms/rad], values or one value (diagonal)")
+    p.add_argument("--alpha", type=float, help="H = alpha M(q), Omega = alpha (eqs. 27-28) instead of --H")
+    p.add_argument("--q", help="configuration for the effective gains [rad] (default 0)")
+    p.add_argument("--qd", help="velocity for the effective gains [rad/s] (default 0)")
+    p.add_argument("--dt", type=float, default=1e-3, help="control period for the sampled-data check [s]")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=_gains)
+
     p = sub.add_parser("simulate", help="run a scenario file (TOML): results, a plot and a summary")
     p.add_argument("scenario", help="scenario file (see gtc.scenario_file for the keys)")
     p.add_argument("--out", default="out", help="output folder (default: out)")
@@ -175,6 +306,9 @@ def main(argv=None) -> int:
     except (ValueError, FileNotFoundError) as e:
         print(f"gtc: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # e.g. piped into head
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

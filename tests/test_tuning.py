@@ -1,0 +1,169 @@
+"""Tuning tools against hand-computed values, the paper's numbers, and
+simulations on an ideal plant (the bounds must hold)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import build_pair
+
+import gtc
+from gtc import tuning
+
+H3 = np.array([15, 15, 15, 6, 3, 1.5, 1.5])  # the paper's Exp. 3
+ARMATURE = [0.05, 0.05, 0.02, 0.02, 0.01, 0.005, 0.005]
+
+
+def test_paper_contact_stiffness_and_zero_stiffness_boundary():
+    np.testing.assert_allclose(np.diag(tuning.contact_stiffness(100 * H3, H3, 30.0)), [1950, 1950, 1950, 780, 390, 195, 195])
+    np.testing.assert_allclose(tuning.contact_stiffness(-30 * H3, H3, 30.0), np.zeros((7, 7)))
+    full = np.diag(H3) + 0.5
+    np.testing.assert_allclose(tuning.contact_stiffness(0.0, full, 30.0), full * 30.0)
+
+
+def test_design_stiffness_inverts_and_checks():
+    d = tuning.design_stiffness([1950, 1950, 1950, 780, 390, 195, 195], H3, 30.0)
+    np.testing.assert_allclose(d.K, 100 * H3)
+    assert d.certificate == "proposition_1"
+    soft = tuning.design_stiffness(0.1 * 30 * H3, H3, 30.0)  # a tenth of Slotine-Li's stiffness
+    np.testing.assert_allclose(soft.gamma, -0.9)
+    assert soft.certificate == "gamma"
+    assert tuning.design_stiffness(30 * H3, H3, 30.0).certificate == "sliding_variable"
+    with pytest.raises(ValueError, match=r"K_eff\[4\]: expected > 0 \(the limit of eq. 26"):
+        tuning.design_stiffness(np.where(np.arange(7) == 4, 0.0, 100.0), H3, 30.0)
+    with pytest.raises(ValueError, match="needs a constant diagonal H"):
+        tuning.design_stiffness(100.0, gtc.InertiaScaled(5.0), 5.0)
+
+
+@pytest.mark.parametrize("arm", ["lwr4plus", "panda"])
+def test_effective_gains_reproduce_the_law_in_pd_plus_form(arm):
+    """tau_GTC = M qdd_des + C qd_des + g + P q_err + D qd_err (Table 1), with M, C, g from pin."""
+    pair = build_pair(arm)
+    robot, model = pair.robot, pair.model
+    data = model.createData()
+    rng = np.random.default_rng(5)
+    n = robot.nv
+    for H in (rng.uniform(1, 30, n), gtc.InertiaScaled(7.0)):
+        Omega, K = rng.uniform(5, 40, n), rng.uniform(10, 900, n)
+        ctrl = gtc.GTC(robot, K=K, Omega=Omega, H=H)
+        for _ in range(5):
+            q, qd = robot.random_configuration(rng), rng.uniform(-1, 1, n)
+            q_des, qd_des, qdd_des = q + rng.uniform(-0.1, 0.1, n), rng.uniform(-1, 1, n), rng.uniform(-2, 2, n)
+            pq = pair.pin_q(q)
+            M = pin.crba(model, data, pq)
+            M = np.triu(M) + np.triu(M, 1).T
+            plus = M @ qdd_des + pin.computeCoriolisMatrix(model, data, pq, qd) @ qd_des + pin.computeGeneralizedGravity(model, data, pq)
+            eff = tuning.effective_gains(robot, ctrl, q, qd)
+            expected = plus + eff.P @ (q - q_des) + eff.D @ (qd - qd_des)
+            np.testing.assert_allclose(ctrl.torque(q, qd, q_des, qd_des, qdd_des), expected, rtol=1e-9, atol=1e-9)
+    pd = tuning.effective_gains(robot, gtc.PDPlus(robot, K=100.0, D=5.0), np.zeros(n), np.zeros(n))
+    assert pd.law == "pd_plus"
+    np.testing.assert_allclose(pd.P, -100 * np.eye(n))
+
+
+def test_shift_stiffness_keeps_gamma_and_the_rate():
+    K2 = tuning.shift_stiffness(100 * H3, 30.0, 60.0)
+    np.testing.assert_allclose(K2 * 60.0, 100 * H3 * 30.0)
+    robot = gtc.Robot.lwr4plus()
+    a = tuning.convergence_rate(robot, 100 * H3, 30.0, H3, samples=20)
+    b = tuning.convergence_rate(robot, K2, 60.0, H3, samples=20)
+    # the V_dot bound of (19) keeps lambda_min(K Omega); only V's bound (18) moves with K
+    assert a.rate_s == pytest.approx(b.rate_s)
+    assert a.rate_q * np.max(100 * H3) == pytest.approx(b.rate_q * np.max(K2))
+
+
+def ideal_run(robot, ctrl, q0, duration, dt, tau_ext=None, disturbances=()):
+    sc = gtc.Scenario(robot=robot, controller=ctrl, trajectory=gtc.Hold(np.zeros(robot.nv) + np.array([0, 0.6, 0, -1.2, 0, 0.8, 0])),
+                      duration=duration, dt=dt, q0=q0, disturbances=disturbances)
+    return gtc.simulate(sc)
+
+
+def test_convergence_bound_holds_in_simulation():
+    robot = gtc.Robot.lwr4plus(armature=ARMATURE)
+    H = np.array([20, 20, 20, 8, 4, 2, 2.0])
+    K = 50 * H
+    cert = tuning.convergence_rate(robot, K, 10.0, H, samples=100)
+    assert cert.rate > 0 and "sampling" in cert.method
+    q_hold = np.array([0, 0.6, 0, -1.2, 0, 0.8, 0])
+    res = ideal_run(robot, gtc.GTC(robot, K=K, Omega=10.0, H=H), q_hold + 0.05, 3.0, 2e-4)
+    bound = res.V[0] * np.exp(-cert.rate * res.t)
+    assert np.all(res.V <= bound * (1 + 1e-6) + 1e-15)
+    # and the decay is real, not trivially zero
+    assert res.V[-1] < 0.5 * res.V[0]
+
+
+def test_inertia_scaled_decay_is_exp_minus_2_alpha():
+    robot = gtc.Robot.lwr4plus(armature=ARMATURE)
+    g = tuning.inertia_scaled(4.0)
+    assert g.decay_rate == 8.0
+    q_hold = np.array([0, 0.6, 0, -1.2, 0, 0.8, 0])
+    # K small against the wrist inertia, so the zero-order hold does not bend the decay
+    res = ideal_run(robot, gtc.GTC(robot, K=20 * np.array(ARMATURE), Omega=g.Omega, H=g.H), q_hold + 0.05, 1.0, 1e-4)
+    np.testing.assert_allclose(res.V / res.V[0], np.exp(-8.0 * res.t), rtol=2e-3)
+
+
+def test_static_deflection_matches_a_held_pose_under_constant_torque():
+    robot = gtc.Robot.lwr4plus(armature=ARMATURE)
+    K = 100 * H3
+    tau = np.array([5.0, -10.0, 3.0, 4.0, 1.0, 0.5, -0.3])
+    predicted = tuning.static_deflection(K, H3, 30.0, tau)
+    dist = [gtc.Step(j, tau[j]) for j in range(7)]
+    res = ideal_run(robot, gtc.GTC(robot, K=K, Omega=30.0, H=H3), None, 3.0, 1e-3, disturbances=dist)
+    np.testing.assert_allclose(res.q_err[-1], predicted, rtol=1e-6, atol=1e-9)
+    # for H = alpha M, the stiffness is alpha^2 M(q) + K at the pose (Remark 3)
+    q_hold = res.q_des[-1]
+    K2 = 400 * np.array(ARMATURE)
+    stiff = tuning.inertia_stiffness(robot, 5.0, K2, q_hold)
+    small = [gtc.Step(j, 0.02 * tau[j]) for j in range(7)]
+    res2 = ideal_run(robot, gtc.GTC(robot, K=K2, Omega=5.0, H=gtc.InertiaScaled(5.0)), None, 8.0, 1e-3, disturbances=small)
+    np.testing.assert_allclose(res2.q_err[-1], np.linalg.solve(stiff, 0.02 * tau), rtol=1e-2, atol=1e-6)
+
+
+def test_sampled_data_margin_warns_about_the_bare_lwr_wrist():
+    with pytest.warns(UserWarning, match=r"sampled-data limit: on joint a6"):
+        m = tuning.sampled_data_margin(gtc.Robot.lwr4plus(), H3, 30.0, 1e-3, K=100 * H3, samples=20)
+    assert m.ratio[6] > 2 and m.radius[6] > 1 and not m.stable
+    m = tuning.sampled_data_margin(gtc.Robot.lwr4plus(armature=ARMATURE), H3, 30.0, 1e-3, K=100 * H3, samples=20)
+    assert m.stable and np.all(m.ratio < 1.5)
+
+
+def test_sampled_data_radius_predicts_the_simulated_divergence():
+    """The check against the simulator: a joint loop it calls unstable diverges, one it calls stable does not."""
+    robot = gtc.Robot.lwr4plus(armature=ARMATURE)
+    H = np.array([50, 50, 50, 20, 10, 5, 5.0])
+    for scale, expect_stable in ((1.0, True), (4.0, False)):
+        check = tuning.sampled_data_margin(robot, scale * H, 30.0, 1e-3, K=10 * scale * H, samples=50, warn=False)
+        assert check.stable == expect_stable
+        ctrl = gtc.GTC(robot, K=10 * scale * H, Omega=30.0, H=scale * H)
+        sc = gtc.Scenario(robot=robot, controller=ctrl, trajectory=gtc.Hold(np.array([0, 0.6, 0, -1.2, 0, 0.8, 0])),
+                          duration=1.0, q0=np.array([0, 0.6, 0, -1.2, 0, 0.8, 0]) + 0.01)
+        assert gtc.simulate(sc, raise_on_failure=False).success == expect_stable
+
+
+def test_convergence_rate_refusals():
+    robot = gtc.Robot.lwr4plus()
+    with pytest.raises(ValueError, match=r"K\[0\]: expected > 0: the rate of \(17\)-\(21\) needs"):
+        tuning.convergence_rate(robot, 0.0, 30.0, H3)
+
+
+def test_gtc_gains_command_for_the_exp3_gains():
+    res = subprocess.run([sys.executable, "-m", "gtc", "gains", "--robot", "lwr4plus", "--K", "100H", "--Omega", "30",
+                          "--H", "15,15,15,6,3,1.5,1.5", "--json"], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    info = json.loads(res.stdout)
+    np.testing.assert_allclose(np.diag(info["K_eff"]), [1950, 1950, 1950, 780, 390, 195, 195])
+    assert info["certificate"] == "proposition_1" and info["convergence"]["rate"] > 0
+    zero = subprocess.run([sys.executable, "-m", "gtc", "gains", "--K=-30H", "--Omega", "30", "--H", "15,15,15,6,3,1.5,1.5"],
+                          capture_output=True, text=True)
+    assert zero.returncode == 2
+    assert "gamma = K / (H Omega)[0]: expected > -1" in zero.stderr
+    text = subprocess.run([sys.executable, "-m", "gtc", "gains", "--K=-27H", "--Omega", "30", "--H", "15,15,15,6,3,1.5,1.5"],
+                          capture_output=True, text=True).stdout
+    assert "certificate: gamma" in text and "WARNING: on joint a6" in text
+    # K_eff = (1 - 0.9) H Omega = 3 H
+    assert "   45.0" in text and "    4.5" in text
