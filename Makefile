@@ -1,4 +1,4 @@
-# make demo  — the main job (for now: the built-in LWR IV+ model and its dynamics timing)
+# make demo  — the main job: gtc reproduce, the paper's Sec. 4 in simulation, report in gtc-report/
 # make test  — all tests: C++ (ctest) and Python (pytest)
 # make bench — speed measurements (never part of the tests)
 
@@ -33,7 +33,7 @@ $(INSTALL_STAMP): $(DEPS_STAMP) $(SOURCES)
 install: $(INSTALL_STAMP)
 
 demo: install
-	$(VENV)/bin/gtc info lwr4plus
+	$(VENV)/bin/gtc reproduce --out gtc-report
 
 test-cpp: install
 	ctest --test-dir $(BUILD_DIR) --output-on-failure

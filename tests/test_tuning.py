@@ -145,6 +145,22 @@ def test_sampled_data_radius_predicts_the_simulated_divergence():
         assert gtc.simulate(sc, raise_on_failure=False).success == expect_stable
 
 
+def test_sampled_data_check_with_a_measurement_delay_predicts_the_simulation():
+    """The paper's Exp. 1 gains are stable at 1 kHz on the armature model, but one tick
+    of measurement delay pushes the wrist past its limit: the check and the simulator agree."""
+    robot = gtc.Robot.lwr4plus(armature=ARMATURE)
+    H = np.array([50, 50, 50, 20, 10, 5, 5.0])
+    q_hold = np.array([0, 0.6, 0, -1.2, 0, 0.8, 0])
+    for delay, expect_stable in ((0, True), (1, False)):
+        check = tuning.sampled_data_margin(robot, H, 30.0, 1e-3, K=10 * H, delay_ticks=delay, samples=50, warn=False)
+        assert (check.radius.max() < 1) == expect_stable
+        sc = gtc.Scenario(robot=robot, controller=gtc.GTC(robot, K=10 * H, Omega=30.0, H=H), trajectory=gtc.Hold(q_hold),
+                          duration=2.0, q0=q_hold + 0.01, plant=gtc.PlantSpec(measurement=gtc.Measurement(delay_ticks=delay)))
+        res = gtc.simulate(sc, raise_on_failure=False)
+        grew = not res.success or np.abs(res.q_err[-200:]).max() > np.abs(res.q_err[0]).max()
+        assert grew != expect_stable
+
+
 def test_convergence_rate_refusals():
     robot = gtc.Robot.lwr4plus()
     with pytest.raises(ValueError, match=r"K\[0\]: expected > 0: the rate of \(17\)-\(21\) needs"):

@@ -257,6 +257,18 @@ def _simulate(args) -> int:
     return 0
 
 
+def _reproduce(args) -> int:
+    from .report import PARTS, reproduce, verdict_table_text
+
+    only = PARTS if args.only is None else tuple(x.strip() for x in args.only.split(",") if x.strip())
+    print(f"gtc reproduce: the paper's Sec. 4 on a simulated KUKA LWR IV+ ({', '.join(only)})", flush=True)
+    res = reproduce(args.out, only=only, quick=args.quick, progress=lambda s: print("  " + s, flush=True))
+    print()
+    print(verdict_table_text(res["verdicts"]))
+    print(f"\n  report: {res['out'] / 'report.html'}  ({res['elapsed']:.1f} s)")
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog="gtc",
@@ -293,6 +305,12 @@ def main(argv=None) -> int:
     p.add_argument("--dt", type=float, default=1e-3, help="control period for the sampled-data check [s]")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=_gains)
+
+    p = sub.add_parser("reproduce", help="the paper's Section 4 in simulation: figures, tables, verdicts, report")
+    p.add_argument("--out", default="gtc-report", help="output folder (default: gtc-report)")
+    p.add_argument("--only", help="comma-separated parts: exp1, exp2, exp3, theory (default: all)")
+    p.add_argument("--quick", action="store_true", help="short runs (same gains): a check, not the reproduction")
+    p.set_defaults(func=_reproduce)
 
     p = sub.add_parser("simulate", help="run a scenario file (TOML): results, a plot and a summary")
     p.add_argument("scenario", help="scenario file (see gtc.scenario_file for the keys)")

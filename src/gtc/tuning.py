@@ -260,15 +260,29 @@ class SampledDataCheck:
         return bool(np.all(self.radius < 1.0) and np.all(self.ratio < 2.0))
 
 
-def sampled_data_margin(robot: Robot, H, Omega, dt: float, *, K=0.0, samples: int = 200, seed: int = 0,
-                        warn: bool = True) -> SampledDataCheck:
+def _zoh_radius(m: float, kp: float, kd: float, dt: float, delay: int) -> float:
+    """Spectral radius of m x'' = u, u_k = -kp x_{k-d} - kd v_{k-d}, u held over dt."""
+    Phi = np.array([[1.0, dt], [0.0, 1.0]])
+    Gam = np.array([dt * dt / 2, dt]) / m
+    N = 2 * (delay + 1)  # state: (x, v) now and the last `delay` samples
+    A = np.zeros((N, N))
+    A[0:2, 0:2] = Phi
+    A[0:2, N - 2 : N] -= np.outer(Gam, [kp, kd])
+    for i in range(delay):
+        A[2 * (i + 1) : 2 * (i + 2), 2 * i : 2 * (i + 1)] = np.eye(2)
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def sampled_data_margin(robot: Robot, H, Omega, dt: float, *, K=0.0, delay_ticks: int = 0, samples: int = 200,
+                        seed: int = 0, warn: bool = True) -> SampledDataCheck:
     """The sampled-data check of the gains at control period dt, joint by joint
     (each joint as M_ii x'' = u with the effective gains of Table 1,
     kp = K_i + H_ii Omega_i and kd = H_ii + M_ii Omega_i, held over dt):
 
       ratio  = dt kd / M_ii: above about 2 the velocity feedback alone diverges;
       radius = spectral radius of [[1, dt], [0, 1]] - [dt^2 / 2, dt]^T [kp, kd] / M_ii,
-               the exact discrete closed loop of that joint (must be < 1).
+               the exact discrete closed loop of that joint (must be < 1), with the
+               measurement `delay_ticks` periods old if given.
 
     Worst case over sampled configurations. A warning is issued when a ratio
     reaches 1.5 or a radius 1 (the loop is at or past its limit)."""
@@ -288,8 +302,7 @@ def sampled_data_margin(robot: Robot, H, Omega, dt: float, *, K=0.0, samples: in
         kp, kd = Kd + h * Om, h + m * Om
         ratio = np.maximum(ratio, dt * kd / m)
         for j in range(n):
-            A = np.array([[1.0, dt], [0.0, 1.0]]) - np.outer([dt * dt / 2, dt], [kp[j], kd[j]]) / m[j]
-            radius[j] = max(radius[j], float(np.max(np.abs(np.linalg.eigvals(A)))))
+            radius[j] = max(radius[j], _zoh_radius(m[j], kp[j], kd[j], dt, int(delay_ticks)))
     check = SampledDataCheck(ratio, radius)
     if warn and (np.any(ratio >= 1.5) or np.any(radius >= 1.0)):
         j = int(np.argmax(np.maximum(ratio / 2.0, radius)))

@@ -1,0 +1,277 @@
+"""gtc reproduce: run the paper's experiments, write figures, tables, raw
+results and one HTML page with the verdicts at the top."""
+
+from __future__ import annotations
+
+import html
+import json
+import platform
+import shutil
+import sys
+import time
+from importlib.metadata import version
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+
+from . import experiments as ex
+from .robots import lwr4plus
+
+PARTS = ("exp1", "exp2", "exp3", "theory")
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path):
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
+
+
+# figures ----------------------------------------------------------------------
+
+
+def fig_exp1(e1: ex.Exp1, out: Path) -> list[str]:
+    plt = _plt()
+    names = []
+    r0 = e1.results[0]
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for j, n in enumerate(r0.joint_names):
+        ax.plot(r0.t, r0.q_des[:, j], label=f"J{j + 1} ({n})")
+    ax.set(title="Fig. 2a: desired joint trajectory", xlabel="t [s]", ylabel="q_des [rad]")
+    ax.legend(ncol=4, fontsize="small")
+    ax.grid(alpha=0.3)
+    _save(fig, out / "fig2a_trajectory.png")
+    names.append("fig2a_trajectory.png")
+
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    for k, r in zip(e1.k_values, e1.results):
+        ax[0].semilogy(r.t, np.linalg.norm(r.q_err, axis=1), label=f"K = {k:g} H")
+        ax[1].semilogy(r.t, np.linalg.norm(r.qd_err, axis=1), label=f"K = {k:g} H")
+    ax[0].set(title="Fig. 2b/c: tracking errors for each K (Omega = 30 1/s, H as in Exp. 1)", ylabel="||q_err|| [rad]")
+    ax[1].set(xlabel="t [s]", ylabel="||qd_err|| [rad/s]")
+    ax[0].legend(ncol=4, fontsize="small")
+    for a in ax:
+        a.grid(alpha=0.3)
+    _save(fig, out / "fig2bc_errors.png")
+    names.append("fig2bc_errors.png")
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    x = np.arange(len(e1.k_values))
+    ax.bar(x - 0.2, 1e3 * e1.rms_q, 0.4, label="RMS ||q_err|| [mrad]", color="C0")
+    ax2 = ax.twinx()
+    ax2.bar(x + 0.2, 1e3 * e1.rms_qd, 0.4, label="RMS ||qd_err|| [mrad/s]", color="C1")
+    ax.set_xticks(x, [f"{k:g} H" for k in e1.k_values])
+    ax.set(title="Fig. 1b: RMS errors per parameterization", xlabel="K", ylabel="RMS ||q_err|| [mrad]")
+    ax.set_yscale("log")
+    ax2.set_ylabel("RMS ||qd_err|| [mrad/s]")
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, fontsize="small", loc="upper right")
+    _save(fig, out / "fig1b_rms.png")
+    names.append("fig1b_rms.png")
+    return names
+
+
+def fig_exp2(e2: ex.Exp2, setup: ex.Setup, out: Path) -> list[str]:
+    plt = _plt()
+    t0, t1 = setup.exp2_window
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
+    r = e2.disturbed[0]
+    for j in range(3):
+        ax[0, 0].plot(r.t, r.tau_ext[:, j], label=f"J{j + 1}")
+    ax[0, 0].set(title="Fig. 3a: virtual external torques", xlabel="t [s]", ylabel="tau_ext [Nm]")
+    ax[0, 0].legend()
+    for label, rd in zip(e2.labels, e2.disturbed):
+        ax[0, 1].semilogy(rd.t, np.linalg.norm(rd.q_err, axis=1), label=label)
+        ax[1, 0].semilogy(rd.t, np.linalg.norm(rd.qd_err, axis=1), label=label)
+    ax[0, 1].set(title="Fig. 3b: position error", xlabel="t [s]", ylabel="||q_err|| [rad]")
+    ax[1, 0].set(title="Fig. 3c: velocity error", xlabel="t [s]", ylabel="||qd_err|| [rad/s]")
+    for i, (label, rd, ru) in enumerate(zip(e2.labels, e2.disturbed, e2.undisturbed)):
+        ax[1, 1].plot(rd.t, 1e3 * (rd.q_err[:, 1] - ru.q_err[:, 1]), color=f"C{i}", label=f"{label}: measured")
+        ax[1, 1].hlines(1e3 * e2.predicted[i, 1], t0, t1, colors=f"C{i}", linestyles="dashed", label=f"{label}: K_eff^-1 tau_ext")
+    ax[1, 1].set(title="Fig. 3d: joint-2 deflection vs static prediction", xlabel="t [s]", ylabel="deflection [mrad]")
+    for a in ax.flat:
+        a.grid(alpha=0.3)
+        a.axvspan(t0, t1, color="0.9", zorder=-1)
+        a.legend(fontsize="small")
+    _save(fig, out / "fig3_external_torques.png")
+    return ["fig3_external_torques.png"]
+
+
+def fig_exp3(e3: ex.Exp3, setup: ex.Setup, out: Path) -> list[str]:
+    plt = _plt()
+    names = []
+    push = setup.exp3_push
+    groups = [("fig5_interaction.png", "Fig. 5: physical interaction, SLC vs high stiffness", [1, 2]),
+              ("fig6_zero_stiffness.png", "Fig. 6: physical interaction, zero perceived stiffness", [0])]
+    for fname, title, idx in groups:
+        fig, ax = plt.subplots(2, len(idx), figsize=(6 * len(idx), 6.5), squeeze=False)
+        for c, i in enumerate(idx):
+            r, k = e3.results[i], e3.k_values[i]
+            for j in range(r.q.shape[1]):
+                ax[0, c].plot(r.t, r.tau_ext_hat[:, j], color=f"C{j}", label=f"J{j + 1}")
+                ax[0, c].plot(r.t, r.tau_ext[:, j], color=f"C{j}", ls=":", lw=1)
+                ax[1, c].plot(r.t, 1e3 * r.q_err[:, j], color=f"C{j}", label=f"J{j + 1}")
+            ax[0, c].set(title=f"K = {k:g} H, K_eff of J1 = {e3.K_eff[i][0]:g} Nm/rad",
+                         ylabel="tau_ext: observer (solid), true (dotted) [Nm]")
+            ax[1, c].set(xlabel="t [s]", ylabel="q_err [mrad]")
+            for a in ax[:, c]:
+                a.axvspan(push.t_start, push.t_end, color="0.9", zorder=-1)
+                a.grid(alpha=0.3)
+            ax[0, c].legend(ncol=4, fontsize="x-small")
+        fig.suptitle(title)
+        _save(fig, out / fname)
+        names.append(fname)
+    return names
+
+
+def fig_theory(th: ex.Theory, out: Path) -> list[str]:
+    plt = _plt()
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    r = th.decay
+    ax[0].semilogy(r.t, r.V / r.V[0], label="V_GTC(t) / V(0), simulated")
+    ax[0].semilogy(r.t, np.exp(-2 * th.alpha * r.t), "--", label=f"exp(-2 alpha t), alpha = {th.alpha:g}")
+    ax[0].set(title="Eq. (30): H = alpha M, Omega = alpha I", xlabel="t [s]", ylabel="V / V(0)")
+    ax[0].legend()
+    for g, rr, p in zip(th.gammas, th.gamma_runs, th.gamma_predicted):
+        line, = ax[1].plot(rr.t, 1e3 * np.linalg.norm(rr.q_err, axis=1), label=f"gamma = {g:g}")
+        if np.isfinite(p):
+            ax[1].axhline(1e3 * p, color=line.get_color(), ls="--", lw=1)
+    ax[1].set(title="K = gamma H Omega under a constant torque (dashed: K_eff^-1 tau)", xlabel="t [s]", ylabel="||q_err|| [mrad]")
+    ax[1].legend()
+    for a in ax:
+        a.grid(alpha=0.3)
+    _save(fig, out / "theory.png")
+    return ["theory.png"]
+
+
+# report ----------------------------------------------------------------------
+
+
+def versions() -> dict:
+    return {
+        "gtc": version("gtc"), "pin (Pinocchio)": version("pin"), "numpy": np.__version__,
+        "matplotlib": version("matplotlib"), "mujoco": version("mujoco"), "Python": platform.python_version(),
+        "platform": platform.platform(),
+    }
+
+
+def verdict_table_text(verdicts) -> str:
+    w = max(len(v.claim) for v in verdicts) if verdicts else 10
+    lines = [f"{'':<3}{'experiment':<22}{'claim':<{w}}  measured"]
+    for v in verdicts:
+        mark = {"holds": "OK", "does not hold": "NO", "finding": "--"}[v.status]
+        lines.append(f"{mark:<3}{v.experiment:<22}{v.claim:<{w}}  {v.measured}")
+    return "\n".join(lines)
+
+
+def _table_html(rows, header) -> str:
+    h = "".join(f"<th>{html.escape(str(x))}</th>" for x in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in r) + "</tr>" for r in rows)
+    return f"<table><tr>{h}</tr>{body}</table>"
+
+
+def write_html(out: Path, setup, verdicts, figures, tables, elapsed: float) -> Path:
+    css = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222} table{border-collapse:collapse;margin:1em 0}"
+           " td,th{border:1px solid #bbb;padding:4px 8px;font-size:0.9em;vertical-align:top} th{background:#eee}"
+           " .holds{background:#e3f6e3} .no{background:#fbe2e2} .finding{background:#eef} img{max-width:100%}")
+    vrows = "".join(
+        f"<tr class='{ {'holds': 'holds', 'does not hold': 'no', 'finding': 'finding'}[v.status] }'><td>{html.escape(v.experiment)}</td>"
+        f"<td>{html.escape(v.claim)}</td><td>{html.escape(v.measured)}</td><td><b>{v.status}</b></td><td>{html.escape(v.note)}</td></tr>"
+        for v in verdicts
+    )
+    parts = [
+        f"<html><head><meta charset='utf-8'><title>gtc: reproduction of the GTC paper, Sec. 4</title><style>{css}</style></head><body>",
+        "<h1>GTC on a simulated KUKA LWR IV+: the paper's Section 4</h1>",
+        "<p>Generalized robot Tracking Controller, eq. (12), in simulation with <code>gtc reproduce</code>. "
+        "Each claim of the paper, the number the simulation measured, and whether it holds.</p>",
+        "<h2>Verdicts</h2><table><tr><th>experiment</th><th>claim</th><th>measured</th><th>verdict</th><th>note</th></tr>",
+        vrows, "</table>",
+    ]
+    for title, fig_list, tbl in figures:
+        parts.append(f"<h2>{html.escape(title)}</h2>")
+        if tbl is not None:
+            parts.append(tbl)
+        for f in fig_list:
+            parts.append(f"<p><img src='{f}' alt='{f}'></p>")
+    parts.append("<h2>Model, parameters and plant realism</h2>")
+    parts.append("<pre>" + html.escape(lwr4plus.SOURCES) + "</pre>")
+    parts.append(_table_html([(k, json.dumps(v) if not isinstance(v, str) else v) for k, v in setup.parameters().items()], ["parameter", "value"]))
+    parts.append("<h2>Software</h2>" + _table_html(list(versions().items()), ["package", "version"]))
+    parts.append(f"<p>Run time {elapsed:.1f} s. Raw results (npz, metrics) in <code>raw/</code>, tables in <code>*.csv</code>.</p>")
+    parts.append("</body></html>")
+    path = out / "report.html"
+    path.write_text("\n".join(parts))
+    return path
+
+
+def reproduce(out, *, only=PARTS, quick: bool = False, progress: Optional[Callable] = print) -> dict:
+    """Run the selected parts, write the report into `out` (replaced whole at the
+    end: a failed run leaves no half-written report) and return the verdicts."""
+    only = tuple(only)
+    bad = [p for p in only if p not in PARTS]
+    if bad:
+        raise ValueError(f"only: expected some of {', '.join(PARTS)}, got {', '.join(bad)}")
+    out = Path(out)
+    tmp = out.parent / (out.name + ".partial")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    (tmp / "raw").mkdir(parents=True)
+    started = time.perf_counter()
+    setup = ex.paper_setup(quick=quick)
+    e1 = ex.experiment1(setup, progress) if "exp1" in only else None
+    e2 = ex.experiment2(setup, progress) if "exp2" in only else None
+    e3 = ex.experiment3(setup, progress) if "exp3" in only else None
+    th = ex.theory(setup, progress) if "theory" in only else None
+    verdicts = ex.verdicts(e1, e2, e3, th)
+    if progress:
+        progress("figures and report ...")
+    figures = []
+    if e1 is not None:
+        rows = [(f"{k:g} H", c, f"{1e3 * q:.3f}", f"{1e3 * qd:.2f}", "yes" if r.success else r.message)
+                for k, c, q, qd, r in zip(e1.k_values, e1.certificates, e1.rms_q, e1.rms_qd, e1.results)]
+        np.savetxt(tmp / "exp1_rms.csv", np.column_stack([e1.k_values, e1.rms_q, e1.rms_qd]), delimiter=",",
+                   header="k [1/s],rms_q_err [rad],rms_qd_err [rad/s]", comments="")
+        figures.append(("Experiment 1: tracking", fig_exp1(e1, tmp),
+                        _table_html(rows, ["K", "certificate", "RMS ||q_err|| [mrad]", "RMS ||qd_err|| [mrad/s]", "finished"])))
+        for r in e1.results:
+            _raw(r, tmp)
+    if e2 is not None:
+        rows = [(l, f"{1e3 * p[1]:.3f}", f"{1e3 * m[1]:.3f}", f"{ratio:.3f}") for l, p, m, ratio in zip(e2.labels, e2.predicted, e2.measured, e2.ratio_joint2)]
+        figures.append(("Experiment 2: tracking with virtual external torques", fig_exp2(e2, setup, tmp),
+                        _table_html(rows, ["controller", "predicted J2 deflection [mrad]", "measured [mrad]", "ratio"])))
+        for r in e2.undisturbed + e2.disturbed:
+            _raw(r, tmp)
+    if e3 is not None:
+        rows = [(f"{k:g} H", " ".join(f"{x:g}" for x in Ke), f"{1e3 * p:.2f}", f"{1e3 * rem:.2f}", f"{st:.3f}", f"{100 * oe:.1f}")
+                for k, Ke, p, rem, st, oe in zip(e3.k_values, e3.K_eff, e3.peak, e3.remaining, e3.settle_time, e3.observer_error)]
+        figures.append(("Experiment 3: physical interaction", fig_exp3(e3, setup, tmp),
+                        _table_html(rows, ["K", "K_eff = K + H Omega [Nm/rad]", "peak ||q_err|| [mrad]", "remaining [mrad]",
+                                           "settling after release [s]", "observer error [%]"])))
+        for r in e3.results:
+            _raw(r, tmp)
+    if th is not None:
+        figures.append(("Theory: exact decay and the gamma boundary", fig_theory(th, tmp), None))
+    elapsed = time.perf_counter() - started
+    (tmp / "verdicts.json").write_text(json.dumps([v.__dict__ | {"status": v.status} for v in verdicts], indent=2))
+    write_html(tmp, setup, verdicts, figures, None, elapsed)
+    if out.exists():
+        shutil.rmtree(out)
+    tmp.rename(out)
+    return {"verdicts": verdicts, "out": out, "elapsed": elapsed}
+
+
+def _raw(result, directory: Path):
+    d = directory / "raw" / result.name.replace(" ", "_").replace("=", "")
+    d.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(d / "results.npz", joint_names=np.array(result.joint_names), **{k: getattr(result, k) for k in result.ARRAYS})
+    (d / "metrics.json").write_text(json.dumps(dict(result.metrics, name=result.name, message=result.message), indent=2))
