@@ -8,6 +8,7 @@
 #include <gtc/plant.hpp>
 #include <gtc/robot.hpp>
 #include <gtc/rollout.hpp>
+#include <gtc/task_controller.hpp>
 
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
@@ -140,6 +141,23 @@ int main(int argc, char** argv) {
     tau += g - K.cwiseProduct(q_err) - H.cwiseProduct(s);
     sink += tau[0];
   });
+
+  // the task-space tick (pose + joints to make the task square; position only for 3 joints)
+  {
+    gtc::TaskSpec task;
+    task.frame = robot.eeFrame();
+    task.orientation = n >= 6;
+    for (int j = 0; task.size() < n; ++j) task.joints.push_back(j);
+    gtc::TaskTrackingController tctrl(
+        robot, task, {VectorXd::Constant(n, 500.0), VectorXd::Constant(n, 20.0), VectorXd::Constant(n, 10.0)});
+    VectorXd qt = q;
+    tctrl.taskState(qt, qd);
+    const VectorXd x = tctrl.internals().x, z = VectorXd::Zero(n);
+    timeIt(name, "gtc task-space tick (34)", reps, calls, [&] {
+      tctrl.torque(qt, qd, x, z, z, tau);
+      sink += tau[0];
+    });
+  }
 
   // latency percentiles over 10^6 ticks, allocations counted
   {

@@ -8,6 +8,7 @@
 #include "gtc/observer.hpp"
 #include "gtc/robot.hpp"
 #include "gtc/rollout.hpp"
+#include "gtc/task_controller.hpp"
 #include "gtc/timing.hpp"
 
 #include <nanobind/eigen/dense.h>
@@ -356,6 +357,74 @@ NB_MODULE(_core, m) {
       .def_prop_ro("estimate", [](const gtc::MomentumObserver& o) { return Vector(o.estimate()); })
       .def_prop_ro("gain", [](const gtc::MomentumObserver& o) { return Vector(o.gain()); })
       .def_prop_ro("dt", &gtc::MomentumObserver::dt);
+
+  // task space
+  nb::class_<gtc::TaskTrackingController, gtc::JointController>(m, "TaskTrackingController")
+      .def(
+          "__init__",
+          [](gtc::TaskTrackingController* self, const gtc::Robot& robot, std::size_t frame,
+             bool position, bool orientation, const std::vector<int>& joints, const Vector& K,
+             const Vector& Omega, const Vector& H, double min_rcond, double min_cos_pitch,
+             bool damped_fallback, double damping, const Vector& safe_damping) {
+            gtc::TaskSpec task;
+            task.frame = frame;
+            task.position = position;
+            task.orientation = orientation;
+            task.joints = joints;
+            gtc::TaskOptions o;
+            o.min_rcond = min_rcond;
+            o.min_cos_pitch = min_cos_pitch;
+            o.damped_fallback = damped_fallback;
+            o.damping = damping;
+            o.safe_damping = safe_damping;
+            new (self) gtc::TaskTrackingController(robot, task, {K, Omega, H}, o);
+          },
+          "robot"_a, "frame"_a, "position"_a, "orientation"_a, "joints"_a, "K"_a, "Omega"_a, "H"_a,
+          "min_rcond"_a, "min_cos_pitch"_a, "damped_fallback"_a, "damping"_a, "safe_damping"_a,
+          nb::keep_alive<1, 2>())
+      .def(
+          "torque",
+          [](gtc::TaskTrackingController& c, const In& q, const In& qd, const In& x_des,
+             const In& xd_des, const In& xdd_des, bool with_lyapunov, OptOut out) {
+            const int n = c.robot().nv();
+            gtc::check::vector("q", q, n);
+            gtc::check::vector("qd", qd, n);
+            gtc::check::vector("x_des", x_des, n);
+            gtc::check::vector("xd_des", xd_des, n);
+            gtc::check::vector("xdd_des", xdd_des, n);
+            gtc::Status status = gtc::Status::kOk;
+            nb::object tau = vectorResult(n, out, [&](gtc::VectorOut t) {
+              status = c.torque(q, qd, x_des, xd_des, xdd_des, t, with_lyapunov);
+            });
+            return nb::make_tuple(tau, gtc::toString(status));
+          },
+          "q"_a, "qd"_a, "x_des"_a, "xd_des"_a, "xdd_des"_a, "with_lyapunov"_a = false,
+          "out"_a = nb::none())
+      .def(
+          "task_state",
+          [](gtc::TaskTrackingController& c, const In& q, const In& qd) {
+            gtc::check::vector("q", q, c.robot().nv());
+            gtc::check::vector("qd", qd, c.robot().nv());
+            c.taskState(q, qd);
+            return nb::make_tuple(Vector(c.internals().x), Vector(c.internals().xd));
+          },
+          "q"_a, "qd"_a)
+      .def_prop_ro("internals", [](const gtc::TaskTrackingController& c) {
+        const gtc::TaskInternals& i = c.internals();
+        nb::dict d;
+        d["x"] = Vector(i.x);
+        d["xd"] = Vector(i.xd);
+        d["x_err"] = Vector(i.x_err);
+        d["xd_err"] = Vector(i.xd_err);
+        d["s"] = Vector(i.s);
+        d["qd_ref"] = Vector(i.qd_ref);
+        d["qdd_ref"] = Vector(i.qdd_ref);
+        d["V"] = i.V;
+        d["rcond"] = i.rcond;
+        d["cos_pitch"] = i.cos_pitch;
+        d["damped"] = i.damped;
+        return d;
+      });
 
   // simulation
   // (frame, anchor, force, stiffness, damping, t_start, t_end, shape, rise)

@@ -45,7 +45,9 @@ Status rollout(Plant& plant, JointController& controller, MomentumObserver* obse
 
   // the GTC family also reports s and V
   auto* gtc = dynamic_cast<TrackingController*>(&controller);
+  auto* task = dynamic_cast<TaskTrackingController*>(&controller);
   const bool lyapunov = gtc && options.log_lyapunov;
+  const bool task_lyapunov = task && options.log_lyapunov;
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double dt = plant.options().dt;
 
@@ -70,15 +72,22 @@ Status rollout(Plant& plant, JointController& controller, MomentumObserver* obse
 
     // the controller on the measurement
     auto tau = log.tau_cmd.row(k).transpose();
-    const Status s = lyapunov ? gtc->torque(qm, qdm, q_des.row(k).transpose(),
-                                            qd_des.row(k).transpose(),
-                                            qdd_des.row(k).transpose(), tau, true)
-                              : controller.torque(qm, qdm, q_des.row(k).transpose(),
-                                                  qd_des.row(k).transpose(),
-                                                  qdd_des.row(k).transpose(), tau);
+    Status s;
+    if (lyapunov)
+      s = gtc->torque(qm, qdm, q_des.row(k).transpose(), qd_des.row(k).transpose(),
+                      qdd_des.row(k).transpose(), tau, true);
+    else if (task_lyapunov)
+      s = task->torque(qm, qdm, q_des.row(k).transpose(), qd_des.row(k).transpose(),
+                       qdd_des.row(k).transpose(), tau, true);
+    else
+      s = controller.torque(qm, qdm, q_des.row(k).transpose(), qd_des.row(k).transpose(),
+                            qdd_des.row(k).transpose(), tau);
     if (lyapunov) {
       log.s.row(k) = gtc->internals().s.transpose();
       log.V[k] = gtc->internals().V;
+    } else if (task_lyapunov) {
+      log.s.row(k) = task->internals().s.transpose();
+      log.V[k] = task->internals().V;
     } else {
       log.s.row(k).setConstant(nan);
       log.V[k] = nan;
@@ -113,7 +122,8 @@ Status rollout(Plant& plant, JointController& controller, MomentumObserver* obse
         }
       return Status::kOk;
     }
-    // runaway: the error after the step, against the next desired sample
+    // runaway: the joint error after the step, against the next desired sample
+    if (!controller.jointSpace()) continue;
     const Eigen::Index next = k + 1 < T ? k + 1 : k;
     for (int i = 0; i < n; ++i) {
       const double e = plant.q()[i] - q_des(next, i);

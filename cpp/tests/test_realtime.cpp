@@ -6,6 +6,7 @@
 #include "gtc/controller.hpp"
 #include "gtc/dynamics.hpp"
 #include "gtc/observer.hpp"
+#include "gtc/task_controller.hpp"
 #include "test_arms.hpp"
 
 #include <gtest/gtest.h>
@@ -215,6 +216,46 @@ TEST(RealTime, NonFiniteStateGivesGravityCompensation) {
   EXPECT_EQ(c.joint, 0);
   EXPECT_EQ(ctrl.certificate(), gtc::Certificate::kProposition1);
   EXPECT_EQ(ctrl.setBeta(1.0), gtc::Status::kInvalidGains);  // H is not inertia-scaled
+}
+
+TEST(RealTime, TaskControllerTicksAllocateNothingAndSingularIsSafe) {
+  const gtc::Robot robot = gtc_test::panda();
+  const int n = robot.nv();
+  gtc::TaskSpec task;
+  task.frame = robot.eeFrame();
+  task.orientation = true;
+  task.joints = {2};
+  gtc::TaskOptions options;
+  gtc::TaskGains gains{VectorXd::Constant(n, 500.0), VectorXd::Constant(n, 20.0),
+                       VectorXd::Constant(n, 10.0)};
+  gtc::TaskTrackingController ctrl(robot, task, gains, options);
+  options.damped_fallback = true;
+  gtc::TaskTrackingController damped(robot, task, gains, options);
+  VectorXd q(n), qd = VectorXd::Constant(n, 0.1), tau(n), zero = VectorXd::Zero(n);
+  q << 0.2, -0.4, 0.1, -2.0, 0.1, 1.8, 0.5;
+  ASSERT_EQ(ctrl.taskState(q, qd), gtc::Status::kOk);
+  const VectorXd x = ctrl.internals().x;
+  int bad = 0;
+  auto tick = [&](int k) {
+    q[k % n] += 1e-5;
+    bad += ctrl.torque(q, qd, x, zero, zero, tau, k % 2 == 0) != gtc::Status::kOk;
+    bad += damped.torque(q, qd, x, zero, zero, tau) != gtc::Status::kOk;
+  };
+  tick(0);
+  const VectorXd q_sing = VectorXd::Zero(n);  // straight up: J singular
+  long allocations = 0;
+  {
+    AllocationGuard guard;
+    for (int k = 0; k < 10000; ++k) tick(k);
+    // the singular path and the damped path too
+    bad += ctrl.torque(q_sing, qd, x, zero, zero, tau) != gtc::Status::kSingular;
+    bad += !tau.allFinite();
+    bad += damped.torque(q_sing, qd, x, zero, zero, tau) != gtc::Status::kOk;
+    bad += !damped.internals().damped || !tau.allFinite();
+    allocations = guard.count();
+  }
+  EXPECT_EQ(bad, 0);
+  EXPECT_EQ(allocations, 0);
 }
 
 }  // namespace

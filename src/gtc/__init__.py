@@ -12,6 +12,7 @@ from .robot import Robot
 from .disturbances import FramePush, Pulse, Ramp, Step
 from .plant import Friction, Measurement, Payload, PlantSpec
 from .simulation import Result, Scenario, SimulationError, simulate
+from .task import CartesianCircle, CartesianLine, SingularTaskError, TaskGTC
 from .trajectory import CosineBlend, Hold, Quintic, Sampled, SumOfCosines, check_limits
 from .control import GTC, ComputedTorque, InertiaScaled, Internals, PDGravity, PDPlus, SlotineLi
 
@@ -21,6 +22,7 @@ except PackageNotFoundError:  # running from a source tree without install
     __version__ = "0+unknown"
 
 __all__ = [
+    "CartesianCircle", "CartesianLine", "SingularTaskError", "TaskGTC",
     "CosineBlend", "FramePush", "Friction", "Hold", "Measurement", "Payload", "PlantSpec", "Pulse",
     "Quintic", "Ramp", "Result", "Sampled", "Scenario", "SimulationError", "Step", "SumOfCosines",
     "check_limits", "simulate",

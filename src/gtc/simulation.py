@@ -105,6 +105,13 @@ class Result:
     saturated_ticks: int
     saturated_ticks_per_joint: np.ndarray
     name: str = "scenario"
+    # task-space runs (TaskGTC): task coordinates per tick; q_des etc. are NaN then
+    x: Optional[np.ndarray] = None
+    xd: Optional[np.ndarray] = None
+    x_des: Optional[np.ndarray] = None
+    xd_des: Optional[np.ndarray] = None
+    x_err: Optional[np.ndarray] = None
+    task_labels: Optional[tuple] = None
 
     UNITS = {
         "t": "s", "q": "rad", "qd": "rad/s", "q_meas": "rad", "qd_meas": "rad/s", "q_des": "rad",
@@ -142,7 +149,21 @@ class Result:
             "V_end": float(self.V[-1]) if self.V.size else math.nan,
             "ticks": int(self.t.size),
             "success": bool(self.success),
+            **(self._task_metrics() if self.x is not None else {}),
         }
+
+    def _task_metrics(self) -> dict:
+        labels = list(self.task_labels)
+        pos = [i for i, l in enumerate(labels) if l in ("x", "y", "z")]
+        ori = [i for i, l in enumerate(labels) if l in ("yaw", "pitch", "roll")]
+        out = {}
+        for name, idx, unit in (("position", pos, "m"), ("orientation", ori, "rad")):
+            if idx:
+                e = np.linalg.norm(self.x_err[:, idx], axis=1)
+                out[f"rms_{name}_err"] = float(np.sqrt(np.mean(e**2)))
+                out[f"max_{name}_err"] = float(e.max())
+                out[f"final_{name}_err"] = float(e[-1])
+        return out
 
     def summary(self) -> str:
         m = self.metrics
@@ -246,8 +267,13 @@ def simulate(scenario: Scenario, *, raise_on_failure: bool = True) -> Result:
     T = int(round(sc.duration / sc.dt))
     t = np.arange(T) * sc.dt
     q_des, qd_des, qdd_des = (np.ascontiguousarray(a) for a in sc.trajectory.sample(t))
+    from .task import TaskGTC
+
+    task = isinstance(sc.controller, TaskGTC)
+    if task and sc.q0 is None:
+        raise ValueError("q0: required for a task-space scenario (the joint configuration at the start)")
     q0 = q_des[0].copy() if sc.q0 is None else np.asarray(sc.q0, dtype=float)
-    qd0 = qd_des[0].copy() if sc.qd0 is None else np.asarray(sc.qd0, dtype=float)
+    qd0 = (np.zeros(n) if task else qd_des[0].copy()) if sc.qd0 is None else np.asarray(sc.qd0, dtype=float)
     plant_robot = sc.plant.plant_robot(robot)
     if plant_robot.nv != n:
         raise ValueError(f"plant.robot: expected {n} joints like the controller's model, got {plant_robot.nv}")
@@ -261,7 +287,7 @@ def simulate(scenario: Scenario, *, raise_on_failure: bool = True) -> Result:
         plant = _plant_core(sc, plant_robot, q0)
         plant.reset(q0, qd0)
         observer = None if sc.observer_gain is None else MomentumObserver(robot, gain=sc.observer_gain, dt=sc.dt)
-        native = isinstance(sc.controller, (GTC, _Baseline)) and sc.controller.robot is robot
+        native = isinstance(sc.controller, (GTC, _Baseline, TaskGTC)) and sc.controller.robot is robot
         native = native and not (isinstance(sc.controller, GTC) and sc.controller._beta_fn is not None)
         if native:
             log = _core.rollout(
@@ -270,7 +296,26 @@ def simulate(scenario: Scenario, *, raise_on_failure: bool = True) -> Result:
             )
         else:
             log = _python_rollout(sc, plant, observer, q_des, qd_des, qdd_des, tau_ext)
+    if task:
+        log = _task_log(sc.controller, log)
     return _result(sc, log, raise_on_failure)
+
+
+def _task_log(ctrl, log: dict) -> dict:
+    """Task coordinates of every tick; the joint references are not defined."""
+    k = int(log["ticks"])
+    x = np.zeros((k, ctrl.m))
+    xd = np.zeros((k, ctrl.m))
+    for i in range(k):
+        x[i], xd[i] = ctrl.task_state(log["q"][i], log["qd"][i])
+    log = dict(log)
+    log["x"], log["xd"] = x, xd
+    log["x_des"], log["xd_des"] = log["q_des"][:k].copy(), log["qd_des"][:k].copy()
+    log["x_err"] = ctrl.task_error(x, log["x_des"])
+    log["task_labels"] = tuple(ctrl.labels)
+    nan = np.full_like(log["q_des"], np.nan)
+    log["q_des"], log["qd_des"], log["qdd_des"] = nan, nan.copy(), nan.copy()
+    return log
 
 
 def _python_rollout(sc, plant, observer, q_des, qd_des, qdd_des, tau_ext) -> dict:
@@ -344,6 +389,7 @@ def _result(sc: Scenario, log: dict, raise_on_failure: bool) -> Result:
         saturated_ticks=int(log["saturated_ticks"]),
         saturated_ticks_per_joint=np.asarray(log["saturated_ticks_per_joint"]),
         name=sc.name,
+        **{k: log.get(k) for k in ("x", "xd", "x_des", "xd_des", "x_err", "task_labels")},
     )
     if failure != "none" and raise_on_failure:
         raise SimulationError(f"{sc.name}: {message}", res)

@@ -14,6 +14,9 @@ class JointController {
                         const VectorIn& qd_des, const VectorIn& qdd_des,
                         VectorOut tau) noexcept = 0;
   virtual const Robot& robot() const noexcept = 0;
+  // true: the desired references are joint positions (the rollout checks the
+  // joint error against max_error); false: task coordinates
+  virtual bool jointSpace() const noexcept { return true; }
 };
 
 }  // namespace gtc

@@ -12,6 +12,7 @@
 #include "gtc/joint_controller.hpp"
 #include "gtc/observer.hpp"
 #include "gtc/plant.hpp"
+#include "gtc/task_controller.hpp"
 
 #include <Eigen/Core>
 

@@ -11,6 +11,7 @@ enum class Status : int {
   kNonFinite = 2,    // an input holds NaN or inf; outputs set to zero
   kInvalidFrame = 3, // a frame index is out of range; outputs untouched
   kInvalidGains = 4, // gains violate a precondition; old gains kept
+  kSingular = 5,     // a task Jacobian or its coordinates are singular; safe torque
 };
 
 inline const char* toString(Status s) noexcept {
@@ -20,6 +21,7 @@ inline const char* toString(Status s) noexcept {
     case Status::kNonFinite: return "non-finite input";
     case Status::kInvalidFrame: return "invalid frame";
     case Status::kInvalidGains: return "invalid gains";
+    case Status::kSingular: return "singular task";
   }
   return "unknown status";
 }
