@@ -23,7 +23,7 @@ def quick_report(tmp_path_factory):
 def test_quick_run_writes_every_figure_and_table(quick_report):
     out = quick_report["out"]
     for f in ["report.html", "verdicts.json", "exp1_rms.csv", "fig2a_trajectory.png", "fig2bc_errors.png", "fig1b_rms.png",
-              "fig3_external_torques.png", "fig5_interaction.png", "fig6_zero_stiffness.png", "theory.png"]:
+              "fig3_external_torques.png", "fig5_interaction.png", "fig6_zero_stiffness.png", "theory.png", "task_space.png"]:
         assert (out / f).stat().st_size > 100, f
     html = (out / "report.html").read_text()
     assert "Verdicts" in html and "Gaz" in html and "pin (Pinocchio)" in html and "armature" in html
@@ -51,6 +51,8 @@ def test_verdicts_report_a_planted_violation():
                           np.array([np.inf, 1.0, 0.2]), np.array([np.nan, 0.01, 0.01]), np.array([0.1, 0.03, 0.03]), 0.5)
     assert not e3[1].holds  # no remaining deviation at zero stiffness
     assert e3[-1].holds is None and e3[-1].status == "finding"
+    ts = ex.verdicts_task((500.0, 5000.0), [True, True], [0.001, 0.002], [0.0001, 0.0001])
+    assert ts[0].holds and not ts[1].holds
 
 
 def test_reproduce_command_and_bad_parts(tmp_path):
@@ -60,4 +62,4 @@ def test_reproduce_command_and_bad_parts(tmp_path):
     assert "Exp. 2" in res.stdout and "report:" in res.stdout
     bad = subprocess.run([sys.executable, "-m", "gtc", "reproduce", "--only", "exp4", "--out", str(tmp_path / "x")],
                          capture_output=True, text=True)
-    assert bad.returncode == 2 and "only: expected some of exp1, exp2, exp3, theory, got exp4" in bad.stderr
+    assert bad.returncode == 2 and "only: expected some of exp1, exp2, exp3, theory, task, got exp4" in bad.stderr

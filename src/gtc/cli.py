@@ -308,7 +308,7 @@ def main(argv=None) -> int:
 
     p = sub.add_parser("reproduce", help="the paper's Section 4 in simulation: figures, tables, verdicts, report")
     p.add_argument("--out", default="gtc-report", help="output folder (default: gtc-report)")
-    p.add_argument("--only", help="comma-separated parts: exp1, exp2, exp3, theory (default: all)")
+    p.add_argument("--only", help="comma-separated parts: exp1, exp2, exp3, theory, task (default: all)")
     p.add_argument("--quick", action="store_true", help="short runs (same gains): a check, not the reproduction")
     p.set_defaults(func=_reproduce)
 

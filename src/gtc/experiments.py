@@ -346,6 +346,56 @@ def theory(setup: Setup, progress: Optional[Callable] = None) -> Theory:
     return Theory(alpha, r, float(fit), dev, gammas, tuple(runs), np.array(final), np.array(growth), np.array(predicted))
 
 
+# task space (Sec. 3.3) ---------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TaskSpace:
+    stiffness: tuple  # K_x scale of the position rows [N/m]
+    results: tuple
+    rms_position: np.ndarray  # [m]
+    final_position: np.ndarray  # [m]
+    q0: np.ndarray
+
+
+def task_space(setup: Setup, progress: Optional[Callable] = None) -> TaskSpace:
+    """The LWR's flange on a circle (pose + elbow joint e1, m = n = 7), on the
+    Exps. 1-2 plant, with a soft and a stiff task-space K_x."""
+    from .task import CartesianCircle, TaskGTC
+
+    robot = setup.controller_robot
+    q0 = np.array([0.1, 0.6, 0.1, -1.2, 0.2, 0.8, 0.1])
+    probe = TaskGTC(robot, frame="lwr_link_7", orientation=True, joints=["e1"], K=1.0, Omega=1.0, H=1.0)
+    x0, _ = probe.task_state(q0, np.zeros(7))
+    duration = 3.0 if setup.quick else 6.0
+    # a 10 cm circle in the y-z plane that starts (angle 0: +z of the center) at the flange
+    circle = CartesianCircle(center=x0[:3] - [0, 0, 0.1], radius=0.1, normal=[1, 0, 0], duration=duration - 1.0,
+                             start_angle=0.0, euler=x0[3:6], joints=list(x0[6:]))
+    results, stiff = [], (500.0, 5000.0)
+    for i, k in enumerate(stiff):
+        _progress(progress, f"task space: K_x = {k:g} N/m  [{i + 1}/2]")
+        ctrl = TaskGTC(robot, frame="lwr_link_7", orientation=True, joints=["e1"], K=[k] * 3 + [k / 10] * 3 + [k / 10],
+                       Omega=20.0, H=[30, 30, 30, 10, 5, 2, 2])
+        sc = Scenario(robot=robot, controller=ctrl, trajectory=circle, duration=duration, plant=setup.plant(), dt=setup.dt,
+                      seed=setup.seed, q0=q0, name=f"task K_x = {k:g}")
+        results.append(simulate(sc, raise_on_failure=False))
+    return TaskSpace(stiff, tuple(results), np.array([r.metrics["rms_position_err"] for r in results]),
+                     np.array([r.metrics["final_position_err"] for r in results]), q0)
+
+
+def verdicts_task(stiffness, successes, rms_position, final_position) -> list[Verdict]:
+    return [
+        Verdict("Task space", "the task-space law (34)-(36) tracks a Cartesian circle on the realistic plant",
+                f"{int(np.sum(successes))} of {len(successes)} runs finished; final flange error "
+                + ", ".join(f"K_x = {k:g}: {1e3 * e:.2f} mm" for k, e in zip(stiffness, final_position)),
+                bool(np.all(successes) and np.all(np.asarray(final_position) < 5e-3))),
+        Verdict("Task space", "a stiffer task-space K_x gives a smaller end-effector error (as K in joint space)",
+                "RMS flange error " + ", ".join(f"K_x = {k:g}: {1e3 * e:.2f} mm" for k, e in zip(stiffness, rms_position)),
+                bool(np.all(np.diff(np.asarray(rms_position)[np.argsort(stiffness)]) < 0)),
+                "not a claim of the paper's experiments (Sec. 3.3 has no experiment)"),
+    ]
+
+
 # verdicts ----------------------------------------------------------------------
 
 
@@ -456,7 +506,8 @@ def verdicts_theory(alpha, rate_fit, max_dev, gammas, final_error, growth, predi
     ]
 
 
-def verdicts(e1: Optional[Exp1] = None, e2: Optional[Exp2] = None, e3: Optional[Exp3] = None, th: Optional[Theory] = None) -> list[Verdict]:
+def verdicts(e1: Optional[Exp1] = None, e2: Optional[Exp2] = None, e3: Optional[Exp3] = None, th: Optional[Theory] = None,
+             ts: Optional[TaskSpace] = None) -> list[Verdict]:
     out = []
     if e1 is not None:
         out += verdicts_exp1(e1.k_values, e1.rms_q, e1.rms_qd, [r.success for r in e1.results], e1.delay_check)
@@ -468,4 +519,6 @@ def verdicts(e1: Optional[Exp1] = None, e2: Optional[Exp2] = None, e3: Optional[
     if th is not None:
         out += verdicts_theory(th.alpha, th.decay_rate_fit, th.decay_max_rel_dev, th.gammas, th.gamma_final_error,
                                th.gamma_growth, th.gamma_predicted)
+    if ts is not None:
+        out += verdicts_task(ts.stiffness, [r.success for r in ts.results], ts.rms_position, ts.final_position)
     return out

@@ -18,7 +18,7 @@ import numpy as np
 from . import experiments as ex
 from .robots import lwr4plus
 
-PARTS = ("exp1", "exp2", "exp3", "theory")
+PARTS = ("exp1", "exp2", "exp3", "theory", "task")
 
 
 def _plt():
@@ -154,6 +154,25 @@ def fig_theory(th: ex.Theory, out: Path) -> list[str]:
     return ["theory.png"]
 
 
+def fig_task(ts: ex.TaskSpace, out: Path) -> list[str]:
+    plt = _plt()
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4))
+    r0 = ts.results[0]
+    ax[0].plot(r0.x_des[:, 1], r0.x_des[:, 2], "k--", label="desired")
+    for k, r in zip(ts.stiffness, ts.results):
+        ax[0].plot(r.x[:, 1], r.x[:, 2], label=f"K_x = {k:g} N/m")
+        ax[1].semilogy(r.t, 1e3 * np.linalg.norm(r.x_err[:, :3], axis=1), label=f"K_x = {k:g} N/m")
+        ax[2].semilogy(r.t, np.linalg.norm(r.x_err[:, 3:6], axis=1), label=f"K_x = {k:g} N/m")
+    ax[0].set(title="flange path (y-z plane)", xlabel="y [m]", ylabel="z [m]", aspect="equal")
+    ax[1].set(title="flange position error", xlabel="t [s]", ylabel="||p_err|| [mm]")
+    ax[2].set(title="orientation error (ZYX Euler)", xlabel="t [s]", ylabel="||euler_err|| [rad]")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(fontsize="small")
+    _save(fig, out / "task_space.png")
+    return ["task_space.png"]
+
+
 # report ----------------------------------------------------------------------
 
 
@@ -232,7 +251,8 @@ def reproduce(out, *, only=PARTS, quick: bool = False, progress: Optional[Callab
     e2 = ex.experiment2(setup, progress) if "exp2" in only else None
     e3 = ex.experiment3(setup, progress) if "exp3" in only else None
     th = ex.theory(setup, progress) if "theory" in only else None
-    verdicts = ex.verdicts(e1, e2, e3, th)
+    ts = ex.task_space(setup, progress) if "task" in only else None
+    verdicts = ex.verdicts(e1, e2, e3, th, ts)
     if progress:
         progress("figures and report ...")
     figures = []
@@ -261,6 +281,10 @@ def reproduce(out, *, only=PARTS, quick: bool = False, progress: Optional[Callab
             _raw(r, tmp)
     if th is not None:
         figures.append(("Theory: exact decay and the gamma boundary", fig_theory(th, tmp), None))
+    if ts is not None:
+        rows = [(f"{k:g}", f"{1e3 * rp:.3f}", f"{1e3 * fp:.3f}") for k, rp, fp in zip(ts.stiffness, ts.rms_position, ts.final_position)]
+        figures.append(("Task space (Sec. 3.3): the flange on a circle, pose + elbow joint (m = n = 7)", fig_task(ts, tmp),
+                        _table_html(rows, ["K_x (position) [N/m]", "RMS flange error [mm]", "final flange error [mm]"])))
     elapsed = time.perf_counter() - started
     (tmp / "verdicts.json").write_text(json.dumps([v.__dict__ | {"status": v.status} for v in verdicts], indent=2))
     write_html(tmp, setup, verdicts, figures, None, elapsed)
