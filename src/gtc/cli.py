@@ -269,6 +269,38 @@ def _reproduce(args) -> int:
     return 0
 
 
+def _sweep(args) -> int:
+    from pathlib import Path
+
+    from .sweep import best_points, load_sweep, plots, run_sweep
+
+    spec = load_sweep(args.sweep)
+    print(f"gtc sweep: {spec.name}, {len(spec.points)} points in batches of {spec.batch}", flush=True)
+    client = None
+    if args.scheduler:
+        from dask.distributed import Client
+
+        client = Client(args.scheduler)
+    try:
+        res = run_sweep(spec, args.out, client=client, workers=args.workers, resume=args.resume, serial=args.serial)
+    finally:
+        if client is not None:
+            client.close()
+    rows = res["rows"]
+    out = Path(args.out)
+    bad = [r for r in rows if r["diverged"] or r["error"]]
+    print(f"  {res['computed']} rollouts in {res['elapsed']:.1f} s ({res['computed'] / max(res['elapsed'], 1e-9):.1f}/s); "
+          f"{len(rows)} points in {out / 'results'}; {len(bad)} diverged or invalid")
+    lines = ["metric,value," + ",".join(["k", "Omega", "H_scale", "alpha"])]
+    for m, r in best_points(rows):
+        print(f"  best {m}: {r[m]:.4g} at " + ", ".join(f"{p} = {r[p]:g}" for p in ("k", "Omega", "H_scale", "alpha", "mass_scale", "friction_scale") if r[p] == r[p]))
+        lines.append(f"{m},{r[m]}," + ",".join(str(r[p]) for p in ("k", "Omega", "H_scale", "alpha")))
+    (out / "best.csv").write_text("\n".join(lines) + "\n")
+    for f in plots(rows, out):
+        print(f"  wrote {out / f}")
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog="gtc",
@@ -311,6 +343,15 @@ def main(argv=None) -> int:
     p.add_argument("--only", help="comma-separated parts: exp1, exp2, exp3, theory, task (default: all)")
     p.add_argument("--quick", action="store_true", help="short runs (same gains): a check, not the reproduction")
     p.set_defaults(func=_reproduce)
+
+    p = sub.add_parser("sweep", help="a grid / random sweep of rollouts on Dask (LocalCluster or --scheduler)")
+    p.add_argument("sweep", help="sweep file (TOML; see gtc.sweep)")
+    p.add_argument("--out", default="sweep-out", help="output folder (default: sweep-out)")
+    p.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://127.0.0.1:8786")
+    p.add_argument("--workers", type=int, help="LocalCluster worker processes (default: one per core)")
+    p.add_argument("--resume", action="store_true", help="skip points already in --out")
+    p.add_argument("--serial", action="store_true", help="no Dask: run in this process (for comparison)")
+    p.set_defaults(func=_sweep)
 
     p = sub.add_parser("simulate", help="run a scenario file (TOML): results, a plot and a summary")
     p.add_argument("scenario", help="scenario file (see gtc.scenario_file for the keys)")
