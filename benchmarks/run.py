@@ -194,6 +194,18 @@ def table(rows):
         lines += ["\n### Latency of the C++ GTC tick over 10^6 calls\n", "| robot | p50 [us] | p99 [us] | p99.9 [us] | max [us] | heap allocations |", "|---|---|---|---|---|---|"]
         for r in lat:
             lines.append(f"| {r['robot']} | {r['p50_ns'] / 1e3:.2f} | {r['p99_ns'] / 1e3:.2f} | {r['p999_ns'] / 1e3:.2f} | {r['max_ns'] / 1e3:.1f} | {r['allocations']} |")
+    # where the time goes: the tick against its passes, the rollout against its floor
+    lines += ["\n### Where the time goes\n", "| robot | passivity pass / tick | law around it [us] | RK4 floor 1/(4 aba + tick) [steps/s] | "
+              "rollout / floor | Euler floor 1/(aba + tick) | Euler rollout / floor |", "|---|---|---|---|---|---|---|"]
+    for robot in dict.fromkeys(r["robot"] for r in calls):
+        get = lambda name: next((r for r in rows if r["robot"] == robot and r["name"] == name), None)
+        aba, tick, passive = get("pinocchio::aba"), get("gtc GTC tick"), get("gtc::passivityTorque")
+        rk4, euler = get("gtc rollout (RK4)"), get("gtc rollout (semi-implicit Euler)")
+        if not (aba and tick and passive and rk4 and euler):
+            continue
+        a, t, p = aba["median_ns"] / 1e9, tick["median_ns"] / 1e9, passive["median_ns"] / 1e9
+        f4, f1 = 1 / (4 * a + t), 1 / (a + t)
+        lines.append(f"| {robot} | {p / t:.2f} | {(t - p) * 1e6:.2f} | {f4:,.0f} | {rk4['steps_per_s'] / f4:.2f} | {f1:,.0f} | {euler['steps_per_s'] / f1:.2f} |")
     roll = [r for r in rows if r["kind"] == "rollout"]
     for robot in dict.fromkeys(r["robot"] for r in roll):
         rs = [r for r in roll if r["robot"] == robot]
