@@ -15,7 +15,6 @@
 #include <pinocchio/algorithm/rnea.hpp>
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -25,27 +24,7 @@
 #include <string>
 #include <vector>
 
-extern "C" {
-void* __libc_malloc(size_t);
-void* __libc_calloc(size_t, size_t);
-void* __libc_realloc(void*, size_t);
-void* __libc_memalign(size_t, size_t);
-}
-namespace {
-std::atomic<bool> counting{false};
-std::atomic<long> allocations{0};
-void count() {
-  if (counting.load(std::memory_order_relaxed)) allocations.fetch_add(1);
-}
-}  // namespace
-extern "C" {
-void* malloc(size_t n) { count(); return __libc_malloc(n); }
-void* calloc(size_t k, size_t n) { count(); return __libc_calloc(k, n); }
-void* realloc(void* p, size_t n) { count(); return __libc_realloc(p, n); }
-void* memalign(size_t a, size_t n) { count(); return __libc_memalign(a, n); }
-void* aligned_alloc(size_t a, size_t n) { count(); return __libc_memalign(a, n); }
-int posix_memalign(void** p, size_t a, size_t n) { count(); *p = __libc_memalign(a, n); return *p ? 0 : 12; }
-}
+#include "alloc_counter.hpp"
 
 namespace {
 
@@ -164,16 +143,17 @@ int main(int argc, char** argv) {
     const int N = 1000000;
     std::vector<float> lat(N);
     for (int k = 0; k < 1000; ++k) ctrl.torque(q, qd, q_des, qd_des, qdd_des, tau);
-    allocations = 0;
-    counting = true;
-    for (int k = 0; k < N; ++k) {
-      q[k % n] += 1e-7;
-      const auto t0 = Clock::now();
-      ctrl.torque(q, qd, q_des, qd_des, qdd_des, tau);
-      lat[k] = static_cast<float>(std::chrono::duration<double, std::nano>(Clock::now() - t0).count());
+    long allocs = 0;
+    {
+      gtc_alloc::Guard guard;
+      for (int k = 0; k < N; ++k) {
+        q[k % n] += 1e-7;
+        const auto t0 = Clock::now();
+        ctrl.torque(q, qd, q_des, qd_des, qdd_des, tau);
+        lat[k] = static_cast<float>(std::chrono::duration<double, std::nano>(Clock::now() - t0).count());
+      }
+      allocs = guard.count();
     }
-    counting = false;
-    const long allocs = allocations.load();
     std::sort(lat.begin(), lat.end());
     std::printf("{\"kind\": \"latency\", \"robot\": \"%s\", \"name\": \"gtc GTC tick\", \"calls\": %d, "
                 "\"p50_ns\": %.0f, \"p99_ns\": %.0f, \"p999_ns\": %.0f, \"max_ns\": %.0f, "

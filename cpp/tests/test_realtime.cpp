@@ -11,68 +11,16 @@
 
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cstdlib>
-#include <malloc.h>
 
-extern "C" {
-void* __libc_malloc(size_t);
-void* __libc_calloc(size_t, size_t);
-void* __libc_realloc(void*, size_t);
-void* __libc_memalign(size_t, size_t);
-}
-
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-void count() {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-}
-}  // namespace
-
-extern "C" {
-void* malloc(size_t n) {
-  count();
-  return __libc_malloc(n);
-}
-void* calloc(size_t k, size_t n) {
-  count();
-  return __libc_calloc(k, n);
-}
-void* realloc(void* p, size_t n) {
-  count();
-  return __libc_realloc(p, n);
-}
-void* memalign(size_t a, size_t n) {
-  count();
-  return __libc_memalign(a, n);
-}
-void* aligned_alloc(size_t a, size_t n) {
-  count();
-  return __libc_memalign(a, n);
-}
-int posix_memalign(void** p, size_t a, size_t n) {
-  count();
-  *p = __libc_memalign(a, n);
-  return *p ? 0 : 12;
-}
-}
+#include "alloc_counter.hpp"
 
 namespace {
 
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
-// counts heap allocations while alive
-class AllocationGuard {
- public:
-  AllocationGuard() {
-    g_allocations = 0;
-    g_counting = true;
-  }
-  ~AllocationGuard() { g_counting = false; }
-  long count() const { return g_allocations.load(); }
-};
+using AllocationGuard = gtc_alloc::Guard;
 
 TEST(RealTime, TheCountingGuardSeesAnAllocation) {
   AllocationGuard guard;

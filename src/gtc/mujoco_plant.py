@@ -30,77 +30,59 @@ def _refuse_unsupported(sc):
         raise ValueError(f"plant.engine: 'mujoco' supports the rigid-body plant only; remove {', '.join(unsupported)}")
 
 
-def simulate_mujoco(sc, plant_robot, q0, qd0, q_des, qd_des, qdd_des, tau_ext) -> dict:
-    import mujoco
+class MujocoPlant:
+    """The plant interface of gtc._core.Plant (reset, step, q, qd, measured_q,
+    measured_qd, tau_applied, tau_ext, saturated, saturated_ticks) on MuJoCo."""
 
-    from .control import GTC
-    from .observer import MomentumObserver
-    from .simulation import _python_torque
+    def __init__(self, sc, plant_robot):
+        import mujoco
 
-    _refuse_unsupported(sc)
-    if plant_robot.urdf is None:
-        raise ValueError("plant.engine: 'mujoco' needs a robot built from a URDF")
-    model = mujoco.MjModel.from_xml_string(plant_robot.urdf)
-    names = [model.joint(i).name for i in range(model.njnt)]
-    if names != plant_robot.joint_names:
-        raise ValueError(f"plant.engine: MuJoCo's joints {names} differ from the robot's {plant_robot.joint_names} (locked joints are not supported)")
-    model.dof_armature[:] = plant_robot.armature
-    model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
-    model.opt.timestep = sc.dt / sc.plant.substeps
-    model.jnt_limited[:] = 0  # gtc's plant has no joint-limit contacts either
-    data = mujoco.MjData(model)
-    data.qpos[:], data.qvel[:] = q0, qd0
-
-    T, n = q_des.shape
-    if sc.plant.torque_limits is True:
-        limit = plant_robot.torque_limit
-    elif sc.plant.torque_limits is False or sc.plant.torque_limits is None:
-        limit = np.full(n, np.inf)
-    else:
-        limit = np.broadcast_to(np.asarray(sc.plant.torque_limits, dtype=float), (n,))
-    torque = _python_torque(sc.controller)
-    gtc_family = isinstance(sc.controller, GTC) and sc.log_lyapunov
-    observer = None if sc.observer_gain is None else MomentumObserver(sc.robot, gain=sc.observer_gain, dt=sc.dt)
-    if observer is not None:
-        observer.reset(q0, qd0)
-    log = {k: np.zeros((T, n)) for k in ("q", "qd", "q_meas", "qd_meas", "q_des", "qd_des", "qdd_des", "tau_cmd", "tau_applied", "tau_ext", "tau_ext_hat", "s")}
-    log["t"], log["V"] = np.zeros(T), np.zeros(T)
-    failure, f_time, f_joint, f_value, saturated = "none", 0.0, -1, 0.0, 0
-    per_joint = np.zeros(n, dtype=int)
-    k = -1
-    for k in range(T):
-        t = k * sc.dt
-        q, qd = data.qpos.copy(), data.qvel.copy()
-        log["t"][k] = t
-        for name, v in (("q", q), ("qd", qd), ("q_meas", q), ("qd_meas", qd), ("q_des", q_des[k]), ("qd_des", qd_des[k]), ("qdd_des", qdd_des[k])):
-            log[name][k] = v
-        if gtc_family:
-            tau, internals = sc.controller.torque_and_internals(q, qd, q_des[k], qd_des[k], qdd_des[k], t=t)
-            log["s"][k], log["V"][k] = internals.s, internals.V
+        _refuse_unsupported(sc)
+        if plant_robot.urdf is None:
+            raise ValueError("plant.engine: 'mujoco' needs a robot built from a URDF")
+        self._mj = mujoco
+        model = mujoco.MjModel.from_xml_string(plant_robot.urdf)
+        names = [model.joint(i).name for i in range(model.njnt)]
+        if names != plant_robot.joint_names:
+            raise ValueError(f"plant.engine: MuJoCo's joints {names} differ from the robot's {plant_robot.joint_names} "
+                             "(locked joints are not supported)")
+        model.dof_armature[:] = plant_robot.armature
+        model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+        model.opt.timestep = sc.dt / sc.plant.substeps
+        model.jnt_limited[:] = 0  # gtc's plant has no joint-limit contacts either
+        self.model, self.data = model, mujoco.MjData(model)
+        n = plant_robot.nv
+        tl = sc.plant.torque_limits
+        if tl is True:
+            self.limit = plant_robot.torque_limit
+        elif tl is False or tl is None:
+            self.limit = np.full(n, np.inf)
         else:
-            tau = np.asarray(torque(t, q, qd, q_des[k], qd_des[k], qdd_des[k]), dtype=float)
-            log["s"][k], log["V"][k] = np.nan, np.nan
-        log["tau_cmd"][k] = tau
-        log["tau_ext_hat"][k] = np.nan if observer is None else observer.update(q, qd, tau)
-        applied = np.clip(tau, -limit, limit)
-        over = np.abs(tau) > limit
-        per_joint += over
-        saturated += bool(over.any())
-        log["tau_applied"][k], log["tau_ext"][k] = applied, tau_ext[k]
-        data.qfrc_applied[:] = applied + tau_ext[k]
-        for _ in range(sc.plant.substeps):
-            mujoco.mj_step(model, data)
-        if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
-            bad = np.flatnonzero(~(np.isfinite(data.qpos) & np.isfinite(data.qvel)))
-            failure, f_time, f_joint, f_value = "non-finite state", t + sc.dt, int(bad[0]), math.nan
-            break
-        e = data.qpos - q_des[min(k + 1, T - 1)]
-        big = np.flatnonzero(np.abs(e) > sc.max_error)
-        if big.size:
-            failure, f_time, f_joint, f_value = "runaway error", t + sc.dt, int(big[0]), float(e[big[0]])
-            break
-    ticks = k + 1
-    out = {name: v[:ticks] for name, v in log.items()}
-    out.update(ticks=ticks, failure=failure, failure_time=f_time, failure_joint=f_joint, failure_value=f_value,
-               saturated_ticks=saturated, saturated_ticks_per_joint=per_joint)
-    return out
+            self.limit = np.broadcast_to(np.asarray(tl, dtype=float), (n,))
+        self.substeps = sc.plant.substeps
+        self.tau_applied, self.tau_ext = np.zeros(n), np.zeros(n)
+        self.saturated, self.saturated_ticks = False, np.zeros(n, dtype=int)
+
+    def reset(self, q, qd):
+        self.data.qpos[:], self.data.qvel[:] = q, qd
+
+    @property
+    def q(self):
+        return self.data.qpos.copy()
+
+    @property
+    def qd(self):
+        return self.data.qvel.copy()
+
+    measured_q, measured_qd = q, qd  # perfect measurement
+
+    def step(self, tau, tau_ext) -> bool:
+        over = np.abs(tau) > self.limit
+        self.saturated = bool(over.any())
+        self.saturated_ticks += over
+        self.tau_applied = np.clip(tau, -self.limit, self.limit)
+        self.tau_ext = np.asarray(tau_ext, dtype=float).copy()
+        self.data.qfrc_applied[:] = self.tau_applied + self.tau_ext
+        for _ in range(self.substeps):
+            self._mj.mj_step(self.model, self.data)
+        return bool(np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel)))

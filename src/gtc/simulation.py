@@ -279,14 +279,16 @@ def simulate(scenario: Scenario, *, raise_on_failure: bool = True) -> Result:
         raise ValueError(f"plant.robot: expected {n} joints like the controller's model, got {plant_robot.nv}")
     tau_ext = np.ascontiguousarray(joint_torque_table(plant_robot, sc.disturbances, t))
 
+    observer = None if sc.observer_gain is None else MomentumObserver(robot, gain=sc.observer_gain, dt=sc.dt)
     if sc.plant.engine == "mujoco":
-        from .mujoco_plant import simulate_mujoco
+        from .mujoco_plant import MujocoPlant
 
-        log = simulate_mujoco(sc, plant_robot, q0, qd0, q_des, qd_des, qdd_des, tau_ext)
+        plant = MujocoPlant(sc, plant_robot)
+        plant.reset(q0, qd0)
+        log = _python_rollout(sc, plant, observer, q_des, qd_des, qdd_des, tau_ext)
     else:
         plant = _plant_core(sc, plant_robot, q0)
         plant.reset(q0, qd0)
-        observer = None if sc.observer_gain is None else MomentumObserver(robot, gain=sc.observer_gain, dt=sc.dt)
         native = isinstance(sc.controller, (GTC, _Baseline, TaskGTC)) and sc.controller.robot is robot
         native = native and not (isinstance(sc.controller, GTC) and sc.controller._beta_fn is not None)
         if native:
@@ -319,7 +321,8 @@ def _task_log(ctrl, log: dict) -> dict:
 
 
 def _python_rollout(sc, plant, observer, q_des, qd_des, qdd_des, tau_ext) -> dict:
-    """The same loop as gtc::rollout, in Python, for any controller."""
+    """The same loop as gtc::rollout, in Python, for any controller or plant
+    with the interface of gtc._core.Plant (also the MuJoCo plant)."""
     T, n = q_des.shape
     torque = _python_torque(sc.controller)
     gtc_family = isinstance(sc.controller, GTC) and sc.log_lyapunov

@@ -53,9 +53,7 @@ class Trajectory:
 
 
 @dataclass(frozen=True)
-class CosineBlend(Trajectory):
-    """q0 + (q1 - q0) (1 - cos(pi t / T)) / 2 on every joint: rest to rest."""
-
+class _PointToPoint(Trajectory):
     q_start: np.ndarray
     q_end: np.ndarray
     duration: float
@@ -69,6 +67,11 @@ class CosineBlend(Trajectory):
     @property
     def nv(self) -> int:
         return self.q_start.size
+
+
+@dataclass(frozen=True)
+class CosineBlend(_PointToPoint):
+    """q0 + (q1 - q0) (1 - cos(pi t / T)) / 2 on every joint: rest to rest."""
 
     def sample(self, t):
         raw = _times(t)[:, None]
@@ -84,22 +87,8 @@ class CosineBlend(Trajectory):
 
 
 @dataclass(frozen=True)
-class Quintic(Trajectory):
+class Quintic(_PointToPoint):
     """Minimum-jerk point to point: q0 + (q1 - q0)(10 u^3 - 15 u^4 + 6 u^5), u = t / T."""
-
-    q_start: np.ndarray
-    q_end: np.ndarray
-    duration: float
-
-    def __post_init__(self):
-        q0 = _row("q_start", self.q_start)
-        object.__setattr__(self, "q_start", q0)
-        object.__setattr__(self, "q_end", _row("q_end", self.q_end, q0.size))
-        object.__setattr__(self, "duration", _duration(self.duration))
-
-    @property
-    def nv(self) -> int:
-        return self.q_start.size
 
     def sample(self, t):
         T = self.duration
