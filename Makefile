@@ -45,6 +45,7 @@ test: test-cpp test-python
 
 bench: install
 	$(PY) benchmarks/run.py
+	$(PY) benchmarks/sweep_throughput.py
 
 clean:
 	rm -rf build

@@ -316,3 +316,14 @@ def test_gtc_simulate_command(tmp_path):
     assert res.returncode == 0, res.stderr
     assert "panda-push: ok" in res.stdout
     assert {p.name for p in out.iterdir()} == {"results.npz", "results.csv", "metrics.json", "result.png"}
+
+
+def test_gtc_simulate_warns_about_a_trajectory_beyond_the_limits(tmp_path):
+    text = (ROOT / "examples" / "lwr_tracking.toml").read_text().replace(
+        "amplitudes = [[0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3], [0.1, -0.1, 0.1, -0.1, 0.1, -0.1, 0.1]]",
+        "amplitudes = [[0.3, 1.2, 0.3, 0.3, 0.3, 0.3, 0.3], [0.1, -0.1, 0.1, -0.1, 0.1, -0.1, 0.1]]")
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    res = subprocess.run([sys.executable, "-m", "gtc", "simulate", str(f), "--out", str(tmp_path / "o"), "--duration", "0.1"],
+                         capture_output=True, text=True)
+    assert "warning: the trajectory breaks a limit: joint a2: position" in res.stdout

@@ -238,8 +238,15 @@ def _simulate(args) -> int:
     from .scenario_file import load_scenario
     from .simulation import SimulationError, simulate
 
+    from .task import TaskGTC
+    from .trajectory import check_limits
+
     scenario = load_scenario(args.scenario, duration=args.duration)
     print(f"gtc simulate: {scenario.name}, {scenario.duration:g} s at {1 / scenario.dt:g} Hz", flush=True)
+    if not isinstance(scenario.controller, TaskGTC):
+        t = np.arange(int(round(scenario.duration / scenario.dt))) * scenario.dt
+        for v in check_limits(scenario.robot, scenario.trajectory, t):
+            print(f"  warning: the trajectory breaks a limit: {v}", flush=True)
     failed = None
     try:
         result = simulate(scenario)
