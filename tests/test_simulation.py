@@ -324,6 +324,6 @@ def test_gtc_simulate_warns_about_a_trajectory_beyond_the_limits(tmp_path):
         "amplitudes = [[0.3, 1.2, 0.3, 0.3, 0.3, 0.3, 0.3], [0.1, -0.1, 0.1, -0.1, 0.1, -0.1, 0.1]]")
     f = tmp_path / "s.toml"
     f.write_text(text)
-    res = subprocess.run([sys.executable, "-m", "gtc", "simulate", str(f), "--out", str(tmp_path / "o"), "--duration", "0.1"],
+    res = subprocess.run([sys.executable, "-m", "gtc", "simulate", str(f), "--out", str(tmp_path / "o"), "--duration", "1.5"],
                          capture_output=True, text=True)
     assert "warning: the trajectory breaks a limit: joint a2: position" in res.stdout
