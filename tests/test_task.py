@@ -149,6 +149,14 @@ def test_singularities_are_reported_never_nan():
         damped.torque(q, z, xq, z, z)
 
 
+def test_a_singular_task_stops_the_rollout_and_says_why():
+    robot = gtc.Robot.lwr4plus(armature=ARMATURE)
+    line = gtc.CartesianLine([0, 0, 1.1785], [0, 0.01, 1.1], 1.0, [0, 0, 0], [0, 0, 0], [0.0])
+    sc = gtc.Scenario(robot=robot, controller=lwr_task(robot), trajectory=line, duration=1.0, q0=np.zeros(7))
+    with pytest.raises(gtc.SimulationError, match=r"controller error at t = 0.0000 s: singular task"):
+        gtc.simulate(sc)
+
+
 def test_task_refusals():
     robot = gtc.Robot.lwr4plus()
     with pytest.raises(ValueError, match=r"task: expected m = n = 7 task coordinates .* got m = 6"):

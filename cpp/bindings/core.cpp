@@ -556,6 +556,10 @@ NB_MODULE(_core, m) {
         d["failure_time"] = log.failure_time;
         d["failure_joint"] = log.failure_joint;
         d["failure_value"] = log.failure_value;
+        d["failure_detail"] = log.failure == gtc::Failure::kController
+                                  ? std::string(gtc::toString(static_cast<gtc::Status>(
+                                        static_cast<int>(log.failure_value))))
+                                  : std::string();
         d["saturated_ticks"] = log.saturated_ticks;
         d["saturated_ticks_per_joint"] = Eigen::VectorXi(plant.saturatedTicks());
         d["final_q"] = Vector(plant.q());

@@ -202,7 +202,7 @@ def _gains(args) -> int:
     print(f"{robot.name}  ({robot.source})")
     print(f"  certificate: {ctrl.certificate}: {meaning[ctrl.certificate]}")
     if design is not None:
-        print(f"  K designed from K_eff by eq. (22): K = K_eff - H Omega")
+        print("  K designed from K_eff by eq. (22): K = K_eff - H Omega")
     print()
     print(f"  {'joint':<14}{'K':>10}{'Omega':>8}{'H':>10}{'gamma':>9}{'K_eff':>10}{'defl.':>10}{'dt ratio':>10}{'ZOH radius':>12}")
     print(f"  {'':<14}{'[Nm/rad]':>10}{'[1/s]':>8}{'[Nms/rad]':>10}{'':>9}{'[Nm/rad]':>10}{'[mrad/Nm]':>10}{'(< 2)':>10}{'(< 1)':>12}")

@@ -9,7 +9,6 @@ limits; the other realism options are refused (they are gtc's own models).
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 

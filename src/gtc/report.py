@@ -7,7 +7,6 @@ import html
 import json
 import platform
 import shutil
-import sys
 import time
 from importlib.metadata import version
 from pathlib import Path

@@ -328,7 +328,7 @@ def _python_rollout(sc, plant, observer, q_des, qd_des, qdd_des, tau_ext) -> dic
     gtc_family = isinstance(sc.controller, GTC) and sc.log_lyapunov
     log = {k: np.zeros((T, n)) for k in ("q", "qd", "q_meas", "qd_meas", "q_des", "qd_des", "qdd_des", "tau_cmd", "tau_applied", "tau_ext", "tau_ext_hat", "s")}
     log["t"], log["V"] = np.zeros(T), np.zeros(T)
-    failure, f_time, f_joint, f_value, saturated = "none", 0.0, -1, 0.0, 0
+    failure, f_time, f_joint, f_value, saturated, detail = "none", 0.0, -1, 0.0, 0, ""
     if observer is not None:
         observer.reset(plant.measured_q, plant.measured_qd)
     k = -1
@@ -349,8 +349,7 @@ def _python_rollout(sc, plant, observer, q_des, qd_des, qdd_des, tau_ext) -> dic
                 raise ValueError(f"controller returned {tau!r}: expected {n} finite torques")
         except ValueError as e:
             log["tau_cmd"][k] = np.nan
-            failure, f_time, f_value = "controller error", t, math.nan
-            message = str(e)
+            failure, f_time, f_value, detail = "controller error", t, math.nan, str(e)
             break
         log["tau_cmd"][k] = tau
         log["tau_ext_hat"][k] = np.nan if observer is None else observer.update(qm, qdm, tau)
@@ -371,7 +370,7 @@ def _python_rollout(sc, plant, observer, q_des, qd_des, qdd_des, tau_ext) -> dic
     ticks = k + 1
     out = {name: v[:ticks] for name, v in log.items()}
     out.update(ticks=ticks, failure=failure, failure_time=f_time, failure_joint=f_joint, failure_value=f_value,
-               saturated_ticks=saturated, saturated_ticks_per_joint=np.asarray(plant.saturated_ticks))
+               failure_detail=detail, saturated_ticks=saturated, saturated_ticks_per_joint=np.asarray(plant.saturated_ticks))
     return out
 
 
@@ -383,7 +382,8 @@ def _result(sc: Scenario, log: dict, raise_on_failure: bool) -> Result:
     else:
         joint = log["failure_joint"]
         where = f" on joint {names[joint]} (index {joint}), value {log['failure_value']:.6g}" if joint >= 0 else ""
-        message = f"{failure} at t = {log['failure_time']:.4f} s{where}"
+        detail = log.get("failure_detail", "")
+        message = f"{failure} at t = {log['failure_time']:.4f} s{where}" + (f": {detail}" if detail else "")
     res = Result(
         **{k: np.asarray(log[k]) for k in Result.ARRAYS},
         joint_names=names,

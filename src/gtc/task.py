@@ -22,7 +22,7 @@ Trajectories (rest to rest, quintic time scaling, analytic derivatives):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Optional, Sequence
 
 import numpy as np

@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
 
-from .control import GTC, InertiaScaled, PDPlus, _damping, _diagonal
+from .control import GTC, InertiaScaled, _damping, _diagonal
 from .robot import Robot
 
 
