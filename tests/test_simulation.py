@@ -327,3 +327,10 @@ def test_gtc_simulate_warns_about_a_trajectory_beyond_the_limits(tmp_path):
     res = subprocess.run([sys.executable, "-m", "gtc", "simulate", str(f), "--out", str(tmp_path / "o"), "--duration", "1.5"],
                          capture_output=True, text=True)
     assert "warning: the trajectory breaks a limit: joint a2: position" in res.stdout
+
+
+def test_result_to_pandas(robots):
+    res = gtc.simulate(scenario(robots, duration=0.1))
+    df = res.to_pandas()
+    assert len(df) == 100 and "q[a2]" in df.columns and "tau_applied[a6]" in df.columns
+    np.testing.assert_array_equal(df["q[e1]"].to_numpy(), res.q[:, 2])

@@ -176,3 +176,120 @@ TEST(Dynamics, StatusOnBadInput) {
 }
 
 }  // namespace
+
+// the controllers in C++, against the law written out with Pinocchio's own
+// M, C, g (the Python suite repeats this through the binding)
+#include "gtc/baselines.hpp"
+#include "gtc/controller.hpp"
+
+namespace {
+
+struct Terms {
+  Eigen::MatrixXd M, C;
+  Eigen::VectorXd g;
+};
+
+Terms pinTerms(const gtc::Robot& robot, const VectorXd& q, const VectorXd& qd) {
+  pinocchio::Data d(robot.model());
+  pinocchio::crba(robot.model(), d, q);
+  d.M.triangularView<Eigen::StrictlyLower>() = d.M.transpose();
+  Terms t;
+  t.M = d.M;
+  t.C = pinocchio::computeCoriolisMatrix(robot.model(), d, q, qd);
+  t.g = pinocchio::computeGeneralizedGravity(robot.model(), d, q);
+  return t;
+}
+
+TEST(Controllers, GtcPdPlusSlotineLiEqualTheirFormulas) {
+  std::mt19937 gen{21};
+  for (const gtc::Robot& robot : gtc_test::allArms()) {
+    const int n = robot.nv();
+    for (int t = 0; t < 10; ++t) {
+      const VectorXd q = randomConfiguration(gen, robot), qd = randomVector(gen, n, 1.0);
+      const VectorXd q_des = q + randomVector(gen, n, 0.1), qd_des = randomVector(gen, n, 1.0),
+                     qdd_des = randomVector(gen, n, 2.0);
+      const VectorXd K = (randomVector(gen, n, 1.0).array() + 2.0) * 100.0;
+      const VectorXd Omega = (randomVector(gen, n, 1.0).array() + 2.0) * 10.0;
+      const VectorXd h = (randomVector(gen, n, 1.0).array() + 2.0) * 5.0;
+      const Terms p = pinTerms(robot, q, qd);
+      const VectorXd q_err = q - q_des, qd_err = qd - qd_des;
+      const VectorXd qd_ref = qd_des - Omega.cwiseProduct(q_err);
+      const VectorXd qdd_ref = qdd_des - Omega.cwiseProduct(qd_err);
+      const VectorXd s = qd_err + Omega.cwiseProduct(q_err);
+      VectorXd tau(n);
+      // GTC, eq. (12), with each form of H
+      const Eigen::MatrixXd Hfull = Eigen::MatrixXd(h.asDiagonal()) + Eigen::MatrixXd::Constant(n, n, 0.3);
+      const double alpha = 7.0, beta = 2.0;
+      const std::vector<std::pair<gtc::Damping, Eigen::MatrixXd>> forms = {
+          {gtc::Damping::diag(h), h.asDiagonal()},
+          {gtc::Damping::matrix(Hfull), Hfull},
+          {gtc::Damping::inertiaScaled(alpha, beta), (alpha + beta) * p.M}};
+      for (const auto& [damping, Hm] : forms) {
+        gtc::TrackingController ctrl(robot, {K, Omega, damping});
+        ASSERT_EQ(ctrl.torque(q, qd, q_des, qd_des, qdd_des, tau), gtc::Status::kOk);
+        const VectorXd expected = p.M * qdd_ref + p.C * qd_ref + p.g - K.cwiseProduct(q_err) - Hm * s;
+        EXPECT_LT(relativeError(tau, expected), 1e-10) << robot.name();
+      }
+      // PD+, eq. (3), and Slotine-Li, eq. (6)
+      gtc::PDPlus pd(robot, K, gtc::Damping::diag(h));
+      pd.torque(q, qd, q_des, qd_des, qdd_des, tau);
+      EXPECT_LT(relativeError(tau, p.M * qdd_des + p.C * qd_des + p.g - K.cwiseProduct(q_err) -
+                                       h.cwiseProduct(qd_err)),
+                1e-10);
+      EXPECT_EQ(pd.certificate(), gtc::Certificate::kPDPlus);
+      gtc::SlotineLi slc(robot, Omega, gtc::Damping::diag(h));
+      slc.torque(q, qd, q_des, qd_des, qdd_des, tau);
+      EXPECT_LT(relativeError(tau, p.M * qdd_ref + p.C * qd_ref + p.g - h.cwiseProduct(s)), 1e-10);
+      EXPECT_EQ(slc.certificate(), gtc::Certificate::kSlidingVariable);
+      // the baselines
+      gtc::ComputedTorque ct(robot, K, Omega);
+      ct.torque(q, qd, q_des, qd_des, qdd_des, tau);
+      EXPECT_LT(relativeError(tau, p.M * (qdd_des - Omega.cwiseProduct(qd_err) - K.cwiseProduct(q_err)) +
+                                       p.C * qd + p.g),
+                1e-10);
+    }
+  }
+}
+
+TEST(Controllers, Identity16OnTheIdealClosedLoop) {
+  // dV/dt = s^T tau_ext - s^T H s - q_err^T K Omega q_err, with qdd from the plant
+  std::mt19937 gen{22};
+  for (const gtc::Robot& robot : gtc_test::allArms()) {
+    const int n = robot.nv();
+    for (int t = 0; t < 10; ++t) {
+      const VectorXd q = randomConfiguration(gen, robot), qd = randomVector(gen, n, 1.0);
+      const VectorXd q_des = q + randomVector(gen, n, 0.1), qd_des = randomVector(gen, n, 1.0),
+                     qdd_des = randomVector(gen, n, 2.0), tau_ext = randomVector(gen, n, 5.0);
+      const VectorXd K = VectorXd::Constant(n, 300.0), Omega = VectorXd::Constant(n, 20.0),
+                     h = VectorXd::Constant(n, 8.0);
+      gtc::TrackingController ctrl(robot, {K, Omega, gtc::Damping::diag(h)});
+      VectorXd tau(n);
+      ctrl.torque(q, qd, q_des, qd_des, qdd_des, tau, true);
+      const gtc::Internals& it = ctrl.internals();
+      const Terms p = pinTerms(robot, q, qd);
+      const VectorXd qdd = p.M.ldlt().solve(tau + tau_ext - p.C * qd - p.g);
+      const VectorXd s_dot = qdd - it.qdd_ref;
+      const double V_dot = it.s.dot(p.M * s_dot) + 0.5 * it.s.dot((p.C + p.C.transpose()) * it.s) +
+                           it.q_err.dot(K.cwiseProduct(it.qd_err));
+      const double expected = it.s.dot(tau_ext) - it.s.dot(h.cwiseProduct(it.s)) -
+                              it.q_err.dot(K.cwiseProduct(Omega).cwiseProduct(it.q_err));
+      EXPECT_NEAR(V_dot, expected, 1e-9 * std::max(1.0, std::abs(expected))) << robot.name();
+    }
+  }
+}
+
+TEST(Controllers, RefusalsNameGainJointAndValue) {
+  const gtc::Robot robot = gtc_test::threeJoint();
+  const VectorXd h = VectorXd::Constant(3, 10.0), Omega = VectorXd::Constant(3, 30.0);
+  expectThrowContaining(
+      [&] { gtc::TrackingController(robot, {-1.0 * h * 30.0, Omega, gtc::Damping::diag(h)}); },
+      "gamma = K / (H Omega)[0]: expected > -1 (eq. 26; K_eff = K + H Omega > 0), got -1");
+  VectorXd bad_omega = Omega;
+  bad_omega[1] = -2.0;
+  expectThrowContaining([&] { gtc::TrackingController(robot, {h, bad_omega, gtc::Damping::diag(h)}); },
+                        "Omega[1]: expected > 0");
+  gtc::TrackingController opted(robot, {-2.0 * h * 30.0, Omega, gtc::Damping::diag(h)}, true);
+  EXPECT_EQ(opted.certificate(), gtc::Certificate::kNone);
+}
+
+}  // namespace
