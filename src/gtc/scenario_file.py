@@ -48,7 +48,10 @@ Relative URDF paths are relative to the file.
 from __future__ import annotations
 
 import math
-import tomllib
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python < 3.11
+    import tomli as tomllib
 from pathlib import Path
 
 import numpy as np

@@ -43,7 +43,10 @@ import math
 import os
 import sys
 import time
-import tomllib
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python < 3.11
+    import tomli as tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
