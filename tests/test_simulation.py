@@ -285,7 +285,7 @@ def test_limit_report_names_joint_limit_and_time():
 # scenario files ----------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", ["lwr_tracking", "panda_push"])
+@pytest.mark.parametrize("name", ["lwr_tracking", "panda_push", "lwr_circle"])
 def test_example_scenario_files_run(name):
     sc = load_scenario(ROOT / "examples" / f"{name}.toml", duration=0.3)
     res = gtc.simulate(sc)

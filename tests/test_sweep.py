@@ -108,3 +108,14 @@ def test_sweep_file_errors(tmp_path):
         load_sweep(tmp_path / "x.toml")
     with pytest.raises(SweepFileError, match="batch: expected a whole number >= 1"):
         load_sweep(write_sweep(tmp_path, "batch = 0\n"))
+
+
+def test_a_task_space_sweep_varies_the_task_gains(tmp_path):
+    (tmp_path / "base.toml").write_text((ROOT / "examples" / "lwr_circle.toml").read_text())
+    f = tmp_path / "t.toml"
+    f.write_text('base = "base.toml"\nduration = 0.5\n[grid]\ntask_K_scale = [0.1, 1.0]\ntask_Omega = [10.0, 20.0]\n')
+    res = run_sweep(load_sweep(f), tmp_path / "o", serial=True, progress=False)
+    rows = res["rows"]
+    assert len(rows) == 4 and all(not r["error"] and not r["diverged"] for r in rows)
+    err = {(r["task_K_scale"], r["task_Omega"]): r["rms_position_err"] for r in rows}
+    assert err[(1.0, 20.0)] < err[(0.1, 20.0)]  # a stiffer task tracks better

@@ -296,6 +296,9 @@ def _sweep(args) -> int:
     rows = res["rows"]
     out = Path(args.out)
     bad = [r for r in rows if r["diverged"] or r["error"]]
+    if any(r["error"] and not r["diverged"] for r in rows):
+        first = next(r for r in rows if r["error"] and not r["diverged"])
+        print(f"  an invalid point, e.g.: {first['error']}")
     print(f"  {res['computed']} rollouts in {res['elapsed']:.1f} s ({res['computed'] / max(res['elapsed'], 1e-9):.1f}/s); "
           f"{len(rows)} points in {out / 'results'}; {len(bad)} diverged or invalid")
     lines = ["metric,value," + ",".join(["k", "Omega", "H_scale", "alpha"])]

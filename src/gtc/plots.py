@@ -19,10 +19,21 @@ def plot_result(result, path=None):
     plt = _pyplot()
     fig, ax = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
     t = result.t
-    ax[0].plot(t, np.linalg.norm(result.q_err, axis=1))
-    ax[0].set_ylabel("||q_err|| [rad]")
-    ax[1].plot(t, np.linalg.norm(result.qd_err, axis=1))
-    ax[1].set_ylabel("||qd_err|| [rad/s]")
+    if result.x is not None:  # task space: position and orientation errors
+        labels = list(result.task_labels)
+        pos = [i for i, l in enumerate(labels) if l in ("x", "y", "z")]
+        ori = [i for i, l in enumerate(labels) if l in ("yaw", "pitch", "roll")]
+        if pos:
+            ax[0].plot(t, np.linalg.norm(result.x_err[:, pos], axis=1))
+        ax[0].set_ylabel("||p_err|| [m]")
+        if ori:
+            ax[1].plot(t, np.linalg.norm(result.x_err[:, ori], axis=1))
+        ax[1].set_ylabel("||euler_err|| [rad]")
+    else:
+        ax[0].plot(t, np.linalg.norm(result.q_err, axis=1))
+        ax[0].set_ylabel("||q_err|| [rad]")
+        ax[1].plot(t, np.linalg.norm(result.qd_err, axis=1))
+        ax[1].set_ylabel("||qd_err|| [rad/s]")
     for j, name in enumerate(result.joint_names):
         ax[2].plot(t, result.tau_applied[:, j], label=name)
     ax[2].set_ylabel("tau applied [Nm]")
@@ -33,7 +44,7 @@ def plot_result(result, path=None):
         ax[3].semilogy(t, np.maximum(V, V.max() * 1e-12))
     else:
         ax[3].text(0.5, 0.5, "V not defined for this controller", ha="center", transform=ax[3].transAxes)
-    ax[3].set_ylabel("V_GTC [J]")
+    ax[3].set_ylabel("V_x [J]" if result.x is not None else "V_GTC [J]")
     ax[3].set_xlabel("t [s]")
     fig.suptitle(f"{result.name}: tracking errors, torques and V")
     for a in ax:

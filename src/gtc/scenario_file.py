@@ -11,11 +11,16 @@
     inertia = "identified"    # lwr4plus only
     # urdf = "arm.urdf", locked_joints = [...], ee_frame = "...", armature = [...]
 
-    [controller]              # type = "gtc" | "pd_plus" | "slotine_li" | "computed_torque" | "pd_gravity"
+    [controller]              # type = "gtc" | "pd_plus" | "slotine_li" | "computed_torque" | "pd_gravity" | "task_gtc"
     type = "gtc"
     H = [50, 50, 50, 20, 10, 5, 5]
     Omega = 30.0
     K_over_H = 10.0           # K = K_over_H * H  [1/s]; or K = [...]
+
+    # task_gtc: frame = "...", orientation = true, joints = ["e1"], K, Omega (m,), H (n,);
+    # then the trajectory is "cartesian_line" (p_start, p_end, euler_start, euler_end, joint_values)
+    # or "cartesian_circle" (center, radius, normal, start_angle, sweep, euler, joint_values),
+    # and q0 = [...] (top level) is the joint configuration at the start
 
     [trajectory]              # type = "sum_of_cosines" | "cosine_blend" | "quintic" | "hold"
     type = "sum_of_cosines"
@@ -177,7 +182,22 @@ def _robot(t: _Table, base: Path) -> Robot:
 
 def _controller(t: _Table, robot: Robot):
     n = robot.nv
-    kind = t.string("type", required=True, choices=("gtc", "pd_plus", "slotine_li", "computed_torque", "pd_gravity"))
+    kind = t.string("type", required=True, choices=("gtc", "pd_plus", "slotine_li", "computed_torque", "pd_gravity", "task_gtc"))
+    if kind == "task_gtc":
+        from .task import TaskGTC
+
+        joints = t.raw("joints", [])
+        if not isinstance(joints, list) or not all(isinstance(j, (str, int)) for j in joints):
+            raise ScenarioFileError(f"{t.key('joints')}: expected a list of joint names or indices, got {joints!r}")
+        frame = t.string("frame")
+        orientation = t.boolean("orientation", False)
+        position = t.boolean("position", True)
+        m = 3 * position + 3 * orientation + len(joints)
+        ctrl = TaskGTC(robot, frame=frame, position=position, orientation=orientation, joints=joints,
+                       K=t.vector("K", m, required=True), Omega=t.vector("Omega", m, required=True),
+                       H=t.vector("H", n, required=True), damped_fallback=t.boolean("damped_fallback", False))
+        t.done()
+        return ctrl
     if kind in ("computed_torque", "pd_gravity"):
         g1, g2 = ("Kp", "Kd") if kind == "computed_torque" else ("K", "D")
         a, b = t.vector(g1, n, required=True), t.vector(g2, n, required=True)
@@ -206,7 +226,27 @@ def _controller(t: _Table, robot: Robot):
 
 
 def _trajectory(t: _Table, n: int, duration: float):
-    kind = t.string("type", required=True, choices=("sum_of_cosines", "cosine_blend", "quintic", "hold"))
+    kind = t.string("type", required=True, choices=("sum_of_cosines", "cosine_blend", "quintic", "hold", "cartesian_line", "cartesian_circle"))
+    if kind in ("cartesian_line", "cartesian_circle"):
+        from .task import CartesianCircle, CartesianLine
+
+        jv = t.raw("joint_values", [])
+        if not isinstance(jv, list):
+            raise ScenarioFileError(f"{t.key('joint_values')}: expected a list of numbers, got {jv!r}")
+        if kind == "cartesian_line":
+            e0 = None if not t.has("euler_start") else t.vector("euler_start", 3, scalar_ok=False)
+            e1 = None if not t.has("euler_end") else t.vector("euler_end", 3, scalar_ok=False)
+            tr = CartesianLine(t.vector("p_start", 3, required=True, scalar_ok=False), t.vector("p_end", 3, required=True, scalar_ok=False),
+                               t.number("duration", duration), e0, e1, [float(x) for x in jv])
+        else:
+            tr = CartesianCircle(t.vector("center", 3, required=True, scalar_ok=False), t.number("radius", required=True, positive=True),
+                                 t.vector("normal", 3, required=True, scalar_ok=False), t.number("duration", duration),
+                                 t.number("start_angle", 0.0), t.number("sweep", 2 * math.pi),
+                                 None if not t.has("euler") else t.vector("euler", 3, scalar_ok=False), [float(x) for x in jv])
+        t.done()
+        if tr.nv != n:
+            raise ScenarioFileError(f"trajectory: expected {n} task coordinates (m = n), got {tr.nv}")
+        return tr
     if kind == "hold":
         tr = trajectory.Hold(t.vector("q", n, required=True, scalar_ok=False))
     elif kind == "sum_of_cosines":
@@ -301,8 +341,11 @@ def load_scenario(path, *, duration=None) -> Scenario:
     seed = top.integer("seed", 0)
     observer_gain = top.number("observer_gain", None, positive=True)
     max_error = top.number("max_error", 1.0, positive=True)
+    q0 = None
     try:
         robot = _robot(top.table("robot", required=True), path.parent)
+        if top.has("q0"):
+            q0 = top.vector("q0", robot.nv, scalar_ok=False)
         ctrl = _controller(top.table("controller", required=True), robot)
         traj = _trajectory(top.table("trajectory", required=True), robot.nv, file_duration)
         plant_spec = _plant(top.table("plant"), robot.nv, path.parent) if top.has("plant") else plant.PlantSpec()
@@ -318,5 +361,5 @@ def load_scenario(path, *, duration=None) -> Scenario:
     return Scenario(
         robot=robot, controller=ctrl, trajectory=traj, duration=file_duration if duration is None else float(duration),
         plant=plant_spec, disturbances=tuple(dist), dt=dt, seed=seed, observer_gain=observer_gain,
-        max_error=max_error, name=name,
+        max_error=max_error, name=name, q0=q0,
     )

@@ -170,8 +170,16 @@ class Result:
         lines = [
             f"{self.name}: {'ok' if self.success else 'FAILED: ' + self.message}",
             f"  {m['ticks']} ticks ({self.t[-1] if self.t.size else 0:.3f} s)",
-            f"  ||q_err||  RMS {m['rms_q_err']:.3e} rad    max {m['max_q_err']:.3e} rad",
-            f"  ||qd_err|| RMS {m['rms_qd_err']:.3e} rad/s  max {m['max_qd_err']:.3e} rad/s",
+        ]
+        if self.x is not None:  # task space: the task errors
+            for name, unit in (("position", "m"), ("orientation", "rad")):
+                if f"rms_{name}_err" in m:
+                    lines.append(f"  {name} error  RMS {m[f'rms_{name}_err']:.3e} {unit}  max {m[f'max_{name}_err']:.3e} {unit}"
+                                 f"  final {m[f'final_{name}_err']:.3e} {unit}")
+        else:
+            lines += [f"  ||q_err||  RMS {m['rms_q_err']:.3e} rad    max {m['max_q_err']:.3e} rad",
+                      f"  ||qd_err|| RMS {m['rms_qd_err']:.3e} rad/s  max {m['max_qd_err']:.3e} rad/s"]
+        lines += [
             "  torque peaks [Nm]: " + ", ".join(f"{n} {v:.1f}" for n, v in zip(self.joint_names, m["tau_peak_per_joint"])),
             f"  saturated ticks: {m['saturated_ticks']}",
         ]

@@ -21,8 +21,8 @@ A sweep file names a base scenario file and the points to run:
     friction_scale = [0.5, 2.0]
     q_noise_std = [0.0, 1e-4]
 
-Parameters: k, Omega, H_scale, alpha (H = alpha M, Omega = alpha) for the
-controller; mass_scale, inertia_scale, payload_mass, friction_scale,
+Parameters: k, Omega, H_scale, alpha (H = alpha M, Omega = alpha) for a GTC
+controller, task_K_scale (K_x times this) and task_Omega for a task_gtc one; mass_scale, inertia_scale, payload_mass, friction_scale,
 q_noise_std for the plant; amplitude_scale for the trajectory (a
 sum-of-cosines base). Each point is one rollout of the simulator; its
 metrics (RMS and max errors, torque peak, saturation, certificate,
@@ -53,11 +53,12 @@ from typing import Optional
 
 import numpy as np
 
-CONTROLLER_PARAMS = ("k", "Omega", "H_scale", "alpha")
+CONTROLLER_PARAMS = ("k", "Omega", "H_scale", "alpha", "task_K_scale", "task_Omega")
 PLANT_PARAMS = ("mass_scale", "inertia_scale", "payload_mass", "friction_scale", "q_noise_std")
 TRAJECTORY_PARAMS = ("amplitude_scale",)
 PARAMS = CONTROLLER_PARAMS + PLANT_PARAMS + TRAJECTORY_PARAMS
-METRICS = ("rms_q_err", "max_q_err", "rms_qd_err", "max_qd_err", "tau_peak", "saturated_ticks")
+METRICS = ("rms_q_err", "max_q_err", "rms_qd_err", "max_qd_err", "tau_peak", "saturated_ticks",
+           "rms_position_err", "rms_orientation_err")  # the last two for task-space runs
 
 
 class SweepFileError(ValueError):
@@ -151,8 +152,16 @@ def scenario_for(spec: SweepSpec, p: dict):
     sc = _base_scenario(spec.base_text, spec.base_dir, spec.duration)
     robot, ctrl = sc.robot, sc.controller
     changes = {}
-    # controller: K = k H, Omega, H_scale, alpha
-    if any(k in p for k in CONTROLLER_PARAMS):
+    # controller: K = k H, Omega, H_scale, alpha; or the task-space gains
+    from .task import TaskGTC
+
+    task_keys = [k for k in ("task_K_scale", "task_Omega") if k in p]
+    joint_keys = [k for k in ("k", "Omega", "H_scale", "alpha") if k in p]
+    if task_keys:
+        if not isinstance(ctrl, TaskGTC) or joint_keys:
+            raise ValueError("task_K_scale and task_Omega need a task_gtc base controller (and no joint-space parameters)")
+        changes["controller"] = ctrl.with_gains(K=ctrl.K * p.get("task_K_scale", 1.0), Omega=p.get("task_Omega", ctrl.Omega))
+    elif joint_keys:
         if not isinstance(ctrl, control.GTC) or isinstance(ctrl, control.PDPlus):
             raise ValueError("controller parameters need a GTC or Slotine-Li base controller")
         if "alpha" in p:
@@ -295,7 +304,7 @@ def run_sweep(spec: SweepSpec, out, *, client=None, workers: Optional[int] = Non
     return {"rows": read_results(out), "computed": n_done, "elapsed": time.perf_counter() - t0}
 
 
-def best_points(rows: list, metrics=("rms_q_err", "rms_qd_err", "max_q_err")) -> list:
+def best_points(rows: list, metrics=("rms_q_err", "rms_qd_err", "max_q_err", "rms_position_err")) -> list:
     ok = [r for r in rows if not r["diverged"] and not r["error"]]
     out = []
     for m in metrics:

@@ -96,6 +96,9 @@ class TaskGTC:
         self.K, self.Omega, self.H = _pos("K", K, m), _pos("Omega", Omega, m), _pos("H", H, n)
         self.on_singular = on_singular
         self.last_singular = False
+        self._args = dict(frame=self.frame, position=position, orientation=orientation, joints=tuple(joints),
+                          min_rcond=min_rcond, min_cos_pitch=min_cos_pitch, damped_fallback=damped_fallback,
+                          damping=damping, safe_damping=safe_damping, on_singular=on_singular)
         sd = np.zeros(0) if safe_damping is None else _pos("safe_damping", safe_damping, n)
         self._core = _core.TaskTrackingController(robot._core, frame_id, position, orientation, idx, self.K, self.Omega,
                                                   self.H, float(min_rcond), float(min_cos_pitch), bool(damped_fallback),
@@ -104,6 +107,11 @@ class TaskGTC:
     @property
     def robot(self) -> Robot:
         return self._robot
+
+    def with_gains(self, *, K=None, Omega=None, H=None) -> "TaskGTC":
+        """The same task with other gains (validated like the constructor)."""
+        return TaskGTC(self._robot, K=self.K if K is None else K, Omega=self.Omega if Omega is None else Omega,
+                       H=self.H if H is None else H, **self._args)
 
     def _call(self, q, qd, x_des, xd_des, xdd_des, with_lyapunov, out):
         n, v = self._robot.nv, _checks.vector
