@@ -7,7 +7,7 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release)
 endif()
-# never -march=native: Eigen's alignment would differ from the prebuilt libpinocchio
+# no native-CPU arch flags (AVX and friends): Eigen's alignment would differ from the prebuilt libpinocchio
 
 if(DEFINED SKBUILD)
   set(gtc_python_default ON)

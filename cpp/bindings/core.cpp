@@ -20,7 +20,9 @@
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
+#include <initializer_list>
 #include <optional>
+#include <utility>
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -74,6 +76,11 @@ nb::object vectorResult(int n, const OptOut& out, F&& f) {
   Vector result(n);
   f(result);
   return nb::cast(std::move(result));
+}
+
+// every state argument of a call: nv finite values, named in the error
+void checkVectors(int n, std::initializer_list<std::pair<const char*, const In*>> args) {
+  for (const auto& [name, v] : args) gtc::check::vector(name, *v, n);
 }
 
 template <typename T>
@@ -268,11 +275,7 @@ NB_MODULE(_core, m) {
           [](gtc::TrackingController& c, const In& q, const In& qd, const In& q_des,
              const In& qd_des, const In& qdd_des, bool with_internals, OptOut out) {
             const int n = c.robot().nv();
-            gtc::check::vector("q", q, n);
-            gtc::check::vector("qd", qd, n);
-            gtc::check::vector("q_des", q_des, n);
-            gtc::check::vector("qd_des", qd_des, n);
-            gtc::check::vector("qdd_des", qdd_des, n);
+            checkVectors(n, {{"q", &q}, {"qd", &qd}, {"q_des", &q_des}, {"qd_des", &qd_des}, {"qdd_des", &qdd_des}});
             return vectorResult(n, out, [&](gtc::VectorOut tau) {
               c.torque(q, qd, q_des, qd_des, qdd_des, tau, with_internals);
             });
@@ -319,11 +322,7 @@ NB_MODULE(_core, m) {
             [](T& c, const In& q, const In& qd, const In& q_des, const In& qd_des,
                const In& qdd_des, OptOut out) {
               const int n = c.robot().nv();
-              gtc::check::vector("q", q, n);
-              gtc::check::vector("qd", qd, n);
-              gtc::check::vector("q_des", q_des, n);
-              gtc::check::vector("qd_des", qd_des, n);
-              gtc::check::vector("qdd_des", qdd_des, n);
+              checkVectors(n, {{"q", &q}, {"qd", &qd}, {"q_des", &q_des}, {"qd_des", &qd_des}, {"qdd_des", &qdd_des}});
               return vectorResult(n, out, [&](gtc::VectorOut tau) {
                 c.torque(q, qd, q_des, qd_des, qdd_des, tau);
               });
@@ -347,9 +346,7 @@ NB_MODULE(_core, m) {
       .def(
           "update",
           [](gtc::MomentumObserver& o, const In& q, const In& qd, const In& tau) {
-            gtc::check::vector("q", q, o.robot().nv());
-            gtc::check::vector("qd", qd, o.robot().nv());
-            gtc::check::vector("tau", tau, o.robot().nv());
+            checkVectors(o.robot().nv(), {{"q", &q}, {"qd", &qd}, {"tau", &tau}});
             o.update(q, qd, tau);
             return Vector(o.estimate());
           },
@@ -387,11 +384,7 @@ NB_MODULE(_core, m) {
           [](gtc::TaskTrackingController& c, const In& q, const In& qd, const In& x_des,
              const In& xd_des, const In& xdd_des, bool with_lyapunov, OptOut out) {
             const int n = c.robot().nv();
-            gtc::check::vector("q", q, n);
-            gtc::check::vector("qd", qd, n);
-            gtc::check::vector("x_des", x_des, n);
-            gtc::check::vector("xd_des", xd_des, n);
-            gtc::check::vector("xdd_des", xdd_des, n);
+            checkVectors(n, {{"q", &q}, {"qd", &qd}, {"x_des", &x_des}, {"xd_des", &xd_des}, {"xdd_des", &xdd_des}});
             gtc::Status status = gtc::Status::kOk;
             nb::object tau = vectorResult(n, out, [&](gtc::VectorOut t) {
               status = c.torque(q, qd, x_des, xd_des, xdd_des, t, with_lyapunov);
