@@ -31,7 +31,10 @@ def test_quick_run_writes_every_figure_and_table(quick_report):
         assert f"src='{img}'" in html
     verdicts = json.loads((out / "verdicts.json").read_text())
     assert len(verdicts) >= 15 and {v["status"] for v in verdicts} <= {"holds", "does not hold", "finding"}
-    assert len(list((out / "raw").iterdir())) == 7 + 4 + 3
+    # every run: exp1 7, exp2 4, exp3 3, theory 4, task space 2
+    assert len(list((out / "raw").iterdir())) == 7 + 4 + 3 + 4 + 2
+    task = np.load(out / "raw" / "task_K_x_500" / "results.npz")
+    assert task["x_err"].shape == task["q"].shape
     assert not (out.parent / "report.partial").exists()
 
 

@@ -5,6 +5,7 @@ MuJoCo as an independent plant, and scenario files."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -202,7 +203,11 @@ def test_a_runaway_stops_loudly_and_keeps_the_log(robots, tmp_path):
         gtc.simulate(sc)
     res = e.value.result
     assert not res.success and 0 < res.t.size < 3000
-    assert np.abs(res.q_err[-1]).max() <= 0.5 < np.abs(res.q_err[-1]).max() + 1.0
+    # the log keeps every tick up to the stop, all still below the threshold ...
+    assert np.abs(res.q_err).max() <= 0.5
+    # ... and the message names the error that crossed it
+    value = float(re.search(r"value (-?[0-9.]+)", res.message).group(1))
+    assert abs(value) > 0.5
     res.save(tmp_path / "run")
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["success"] is False
     assert np.load(tmp_path / "run" / "results.npz")["q"].shape == res.q.shape

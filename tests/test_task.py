@@ -91,7 +91,7 @@ def test_identity_37_on_the_ideal_closed_loop(case, rng):
         assert not it.damped
 
 
-def test_closed_loop_convergence_on_a_circle(case):
+def test_closed_loop_convergence_on_a_circle(case, tmp_path):
     pair, ctrl, q0 = case
     robot = gtc.Robot.lwr4plus(armature=ARMATURE) if pair.robot.nv == 7 else gtc.Robot.example("ur5", armature=0.05)
     make = CASES["lwr4plus" if robot.nv == 7 else "ur5"][0]
@@ -104,6 +104,12 @@ def test_closed_loop_convergence_on_a_circle(case):
     m = res.metrics
     assert m["max_position_err"] > 1e-3  # it started off the path
     assert m["final_position_err"] < 1e-4 and m["final_orientation_err"] < 1e-3
+    # the task-space logs are saved with the rest
+    res.save(tmp_path / "run")
+    saved = np.load(tmp_path / "run" / "results.npz")
+    np.testing.assert_array_equal(saved["x_err"], res.x_err)
+    cols = res.to_pandas().columns
+    assert "x_err[yaw]" in cols and f"x_err[{res.task_labels[-1]}]" in cols
     # V_x decays once the trajectory has come to rest
     tail = res.t > 3.0
     assert np.all(np.diff(res.V[tail]) <= 1e-12)

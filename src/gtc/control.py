@@ -79,7 +79,7 @@ class Internals:
 
 
 def _diagonal(name: str, x, n: int) -> np.ndarray:
-    a = np.asarray(x, dtype=np.float64) if not isinstance(x, np.ndarray) else x.astype(np.float64)
+    a = np.array(x, dtype=np.float64)  # a copy: the controller keeps its own gains
     if a.ndim == 0:
         return np.full(n, float(a))
     if a.shape != (n,):

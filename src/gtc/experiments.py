@@ -23,6 +23,7 @@ sagging itself is reported as a finding).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
@@ -86,7 +87,7 @@ class Setup:
             "armature (plant) [kg m^2]": list(ARMATURE),
             "viscous friction [Nms/rad]": list(VISCOUS),
             "Coulomb friction [Nm] (tanh, 0.01 rad/s)": list(COULOMB),
-            "torque limits": "the model's (176, 176, 100, 100, 100, 38, 38 Nm)" if self.torque_limits else "none",
+            "torque limits [Nm]": self.plant_robot.torque_limit.tolist() if self.torque_limits else "none",
             "measurement": f"q + N(0, {self.measurement.q_noise_std:g} rad), velocity {self.measurement.velocity} "
             f"({self.measurement.velocity_cutoff:g} Hz), delay {self.measurement.delay_ticks} ticks",
             "control rate": f"{1 / self.dt:g} Hz, zero-order hold; plant RK4 at the same period",
@@ -173,6 +174,7 @@ class Exp1:
     rms_q: np.ndarray
     rms_qd: np.ndarray
     delay_check: dict  # the same tracking with a measurement delay of one tick
+    Omega: float
 
 
 def experiment1(setup: Setup, progress: Optional[Callable] = None) -> Exp1:
@@ -187,7 +189,7 @@ def experiment1(setup: Setup, progress: Optional[Callable] = None) -> Exp1:
         certs.append(ctrl.certificate)
     # sensitivity: one tick of measurement delay, K = 0
     _progress(progress, "exp1: delay sensitivity")
-    delayed = Measurement(setup.measurement.q_noise_std, setup.measurement.velocity, 0.0, setup.measurement.velocity_cutoff, 1)
+    delayed = dataclasses.replace(setup.measurement, delay_ticks=1)
     sc = Scenario(robot=robot, controller=_gtc(robot, 0.0, setup.Omega, H), trajectory=setup.trajectory,
                   duration=setup.duration, plant=setup.plant(measurement=delayed), dt=setup.dt, seed=setup.seed)
     d = simulate(sc, raise_on_failure=False)
@@ -198,7 +200,7 @@ def experiment1(setup: Setup, progress: Optional[Callable] = None) -> Exp1:
                    "radius": check.radius.tolist()}
     return Exp1(tuple(setup.k_values), tuple(results), tuple(certs),
                 np.array([r.metrics["rms_q_err"] for r in results]), np.array([r.metrics["rms_qd_err"] for r in results]),
-                delay_check)
+                delay_check, setup.Omega)
 
 
 # experiment 2 -----------------------------------------------------------------
@@ -320,7 +322,8 @@ def theory(setup: Setup, progress: Optional[Callable] = None) -> Theory:
     dt = 1e-4  # close to continuous time, so eq. (30) is tested and not the hold
     ctrl = GTC(robot, K=20 * np.array(ARMATURE), Omega=alpha, H=InertiaScaled(alpha))
     dur = 0.6 if setup.quick else 1.5
-    r = simulate(Scenario(robot=robot, controller=ctrl, trajectory=Hold(q_hold), duration=dur, dt=dt, q0=q_hold + 0.05))
+    r = simulate(Scenario(robot=robot, controller=ctrl, trajectory=Hold(q_hold), duration=dur, dt=dt, q0=q_hold + 0.05,
+                          name="theory decay"))
     ok = r.V > 1e-6 * r.V[0]
     fit = -np.polyfit(r.t[ok], np.log(r.V[ok]), 1)[0]
     dev = float(np.max(np.abs(r.V[ok] / (r.V[0] * np.exp(-2 * alpha * r.t[ok])) - 1)))
@@ -336,7 +339,7 @@ def theory(setup: Setup, progress: Optional[Callable] = None) -> Theory:
             warnings.simplefilter("ignore")
             c = GTC(robot, K=g * H * Om, Omega=Om, H=H, allow_uncertified=g <= -1)
         sc = Scenario(robot=robot, controller=c, trajectory=Hold(q_hold), duration=4.0 if setup.quick else 12.0, dt=setup.dt,
-                      disturbances=[Step(j, tau[j], 0.1) for j in (1, 3)], max_error=3.0)
+                      disturbances=[Step(j, tau[j], 0.1) for j in (1, 3)], max_error=3.0, name=f"theory gamma = {g:g}")
         rr = simulate(sc, raise_on_failure=False)
         runs.append(rr)
         e = np.linalg.norm(rr.q_err, axis=1)
@@ -412,7 +415,9 @@ class Verdict:
         return "finding" if self.holds is None else ("holds" if self.holds else "does not hold")
 
 
-def verdicts_exp1(k_values, rms_q, rms_qd, successes, delay_check=None) -> list[Verdict]:
+def verdicts_exp1(k_values, rms_q, rms_qd, successes, delay_check=None, Omega: float = 30.0) -> list[Verdict]:
+    """Exp. 1's claims for K = k H; k = -Omega is the zero-stiffness boundary,
+    left out of the 'negative K' comparisons (the paper's Fig. 1b has it apart)."""
     k = np.asarray(k_values, float)
     rms_q, rms_qd = np.asarray(rms_q), np.asarray(rms_qd)
     out = []
@@ -427,7 +432,7 @@ def verdicts_exp1(k_values, rms_q, rms_qd, successes, delay_check=None) -> list[
     out.append(Verdict("Exp. 1", "velocity error stays about the same as K rises (K >= 0)",
                        f"max / min RMS ||qd_err|| over k >= 0: {spread:.2f} (about the same: <= 1.5)", spread <= 1.5))
     i0 = int(np.flatnonzero(k == 0)[0]) if np.any(k == 0) else None
-    neg = np.flatnonzero((k < 0) & (k > -30 + 1e-9))
+    neg = np.flatnonzero((k < 0) & (k > -Omega))
     if i0 is not None and neg.size:
         larger = bool(np.all(rms_q[neg] > rms_q[i0]))
         smaller = bool(np.all(rms_qd[neg] < rms_qd[i0]))
@@ -510,7 +515,7 @@ def verdicts(e1: Optional[Exp1] = None, e2: Optional[Exp2] = None, e3: Optional[
              ts: Optional[TaskSpace] = None) -> list[Verdict]:
     out = []
     if e1 is not None:
-        out += verdicts_exp1(e1.k_values, e1.rms_q, e1.rms_qd, [r.success for r in e1.results], e1.delay_check)
+        out += verdicts_exp1(e1.k_values, e1.rms_q, e1.rms_qd, [r.success for r in e1.results], e1.delay_check, e1.Omega)
     if e2 is not None:
         out += verdicts_exp2(e2.labels, e2.ratio_joint2)
     if e3 is not None:

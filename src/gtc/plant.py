@@ -114,7 +114,7 @@ class PlantSpec:
         if base.urdf is None:
             raise ValueError("plant: mass_scale, inertia_scale and payload need a robot built from a URDF")
         xml = perturbed_urdf(base.urdf, self.mass_scale, self.inertia_scale, self.payload, base)
-        return base.rebuilt(xml, armature=base.armature, source=f"{base.source}, perturbed")
+        return base.rebuilt(xml, source=f"{base.source}, perturbed")
 
 
 def perturbed_urdf(xml: str, mass_scale: float, inertia_scale: float, payload: Optional[Payload], robot: Robot) -> str:

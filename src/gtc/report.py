@@ -4,6 +4,7 @@ results and one HTML page with the verdicts at the top."""
 from __future__ import annotations
 
 import html
+import re
 import json
 import platform
 import shutil
@@ -198,7 +199,7 @@ def _table_html(rows, header) -> str:
     return f"<table><tr>{h}</tr>{body}</table>"
 
 
-def write_html(out: Path, setup, verdicts, figures, tables, elapsed: float) -> Path:
+def write_html(out: Path, setup, verdicts, figures, elapsed: float) -> Path:
     css = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222} table{border-collapse:collapse;margin:1em 0}"
            " td,th{border:1px solid #bbb;padding:4px 8px;font-size:0.9em;vertical-align:top} th{background:#eee}"
            " .holds{background:#e3f6e3} .no{background:#fbe2e2} .finding{background:#eef} img{max-width:100%}")
@@ -280,13 +281,17 @@ def reproduce(out, *, only=PARTS, quick: bool = False, progress: Optional[Callab
             _raw(r, tmp)
     if th is not None:
         figures.append(("Theory: exact decay and the gamma boundary", fig_theory(th, tmp), None))
+        for r in (th.decay,) + th.gamma_runs:
+            _raw(r, tmp)
     if ts is not None:
         rows = [(f"{k:g}", f"{1e3 * rp:.3f}", f"{1e3 * fp:.3f}") for k, rp, fp in zip(ts.stiffness, ts.rms_position, ts.final_position)]
         figures.append(("Task space (Sec. 3.3): the flange on a circle, pose + elbow joint (m = n = 7)", fig_task(ts, tmp),
                         _table_html(rows, ["K_x (position) [N/m]", "RMS flange error [mm]", "final flange error [mm]"])))
+        for r in ts.results:
+            _raw(r, tmp)
     elapsed = time.perf_counter() - started
     (tmp / "verdicts.json").write_text(json.dumps([v.__dict__ | {"status": v.status} for v in verdicts], indent=2))
-    write_html(tmp, setup, verdicts, figures, None, elapsed)
+    write_html(tmp, setup, verdicts, figures, elapsed)
     if out.exists():
         shutil.rmtree(out)
     tmp.rename(out)
@@ -294,7 +299,7 @@ def reproduce(out, *, only=PARTS, quick: bool = False, progress: Optional[Callab
 
 
 def _raw(result, directory: Path):
-    d = directory / "raw" / result.name.replace(" ", "_").replace("=", "")
-    d.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(d / "results.npz", joint_names=np.array(result.joint_names), **{k: getattr(result, k) for k in result.ARRAYS})
+    d = directory / "raw" / re.sub(r"[^A-Za-z0-9.+-]+", "_", result.name)
+    d.mkdir(parents=True, exist_ok=False)  # one folder per run: a name clash is a bug
+    np.savez_compressed(d / "results.npz", joint_names=np.array(result.joint_names), **result.arrays())
     (d / "metrics.json").write_text(json.dumps(dict(result.metrics, name=result.name, message=result.message), indent=2))

@@ -79,7 +79,7 @@ class Robot:
         build = _core.Robot.from_urdf_string if is_xml else _core.Robot.from_urdf_file
         core = build(urdf if is_xml else os.fspath(urdf), locked_joints, positions, ee_frame or "", a)
         xml = urdf if is_xml else Path(os.fspath(urdf)).read_text()
-        args = dict(locked_joints=locked_joints, locked_positions=positions, ee_frame=ee_frame, armature=a)
+        args = dict(locked_joints=locked_joints, locked_positions=positions, ee_frame=ee_frame)
         return cls(core, "URDF string" if is_xml else os.fspath(urdf), xml, args)
 
     @property
@@ -89,13 +89,8 @@ class Robot:
 
     def rebuilt(self, urdf: str, *, armature=None, source: Optional[str] = None) -> "Robot":
         """A robot from another URDF with this one's locked joints and end-effector
-        frame (and armature, unless given): e.g. a perturbed plant model."""
-        args = dict(self._build_args)
-        if armature is not None:
-            args["armature"] = armature
-        elif args.get("armature") is not None and len(args["armature"]) == 0:
-            args["armature"] = None
-        robot = Robot.from_urdf(urdf, **args)
+        frame and armature (unless given): e.g. a perturbed plant model."""
+        robot = Robot.from_urdf(urdf, armature=self.armature if armature is None else armature, **self._build_args)
         robot._source = source or f"rebuilt from {self._source}"
         return robot
 

@@ -120,6 +120,15 @@ class Result:
     }
     ARRAYS = tuple(UNITS)
 
+    TASK_ARRAYS = ("x", "xd", "x_des", "xd_des", "x_err")
+
+    def arrays(self) -> dict:
+        """Every logged array by name, the task-space ones included when present."""
+        out = {k: getattr(self, k) for k in self.ARRAYS}
+        if self.x is not None:
+            out.update({k: getattr(self, k) for k in self.TASK_ARRAYS})
+        return out
+
     @property
     def q_err(self) -> np.ndarray:
         return self.q - self.q_des
@@ -186,17 +195,23 @@ class Result:
         return "\n".join(lines)
 
     def to_pandas(self):
-        """A DataFrame, one row per tick, columns like q_err[a2] (needs pandas)."""
+        """A DataFrame, one row per tick, columns like q_err[a2] or x_err[yaw] (needs pandas)."""
         import pandas as pd
 
-        cols = {"t": self.t, "V": self.V}
-        for name in self.ARRAYS:
+        return pd.DataFrame(self._columns())
+
+    def _columns(self) -> dict:
+        """Flat columns name -> (T,), in a fixed order: t, the arrays per joint (per task
+        coordinate for the task ones), V."""
+        cols = {"t": self.t}
+        for name, arr in self.arrays().items():
             if name in ("t", "V"):
                 continue
-            arr = getattr(self, name)
-            for j, joint in enumerate(self.joint_names):
-                cols[f"{name}[{joint}]"] = arr[:, j]
-        return pd.DataFrame(cols)
+            labels = self.task_labels if name in self.TASK_ARRAYS else self.joint_names
+            for j, label in enumerate(labels):
+                cols[f"{name}[{label}]"] = arr[:, j]
+        cols["V"] = self.V
+        return cols
 
     def save(self, directory) -> Path:
         """results.npz, results.csv and metrics.json in `directory`, written to a
@@ -205,10 +220,10 @@ class Result:
         directory.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=".gtc-", dir=directory.parent))
         try:
-            np.savez(tmp / "results.npz", joint_names=np.array(self.joint_names), **{k: getattr(self, k) for k in self.ARRAYS})
-            header = ["t"] + [f"{k}[{j}]" for k in self.ARRAYS if k not in ("t", "V") for j in self.joint_names] + ["V"]
-            cols = [self.t[:, None]] + [getattr(self, k) for k in self.ARRAYS if k not in ("t", "V")] + [self.V[:, None]]
-            np.savetxt(tmp / "results.csv", np.hstack(cols), delimiter=",", header=",".join(header), comments="")
+            np.savez(tmp / "results.npz", joint_names=np.array(self.joint_names), **self.arrays())
+            cols = self._columns()
+            np.savetxt(tmp / "results.csv", np.column_stack(list(cols.values())), delimiter=",",
+                       header=",".join(cols), comments="")
             meta = dict(self.metrics, name=self.name, message=self.message, joint_names=list(self.joint_names), units=self.UNITS)
             (tmp / "metrics.json").write_text(json.dumps(meta, indent=2))
             if directory.exists():

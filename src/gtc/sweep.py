@@ -218,8 +218,8 @@ def run_point(spec: SweepSpec, p: dict) -> dict:
         row["tau_peak"] = float(max(m["tau_peak_per_joint"])) if m["tau_peak_per_joint"] else math.nan
         row["diverged"] = not res.success
         row["error"] = res.message
-    except ValueError as e:  # invalid gains or parameters: recorded, the sweep goes on
-        row["error"] = str(e)
+    except (ValueError, RuntimeError) as e:  # invalid gains or parameters, a singular task: recorded, the sweep goes on
+        row["error"] = f"{type(e).__name__}: {e}"
     row["wall_time"] = time.perf_counter() - t0
     return row
 

@@ -29,6 +29,11 @@ from .control import GTC, InertiaScaled, _damping, _diagonal
 from .robot import Robot
 
 
+def _size(*gains) -> int:
+    """The number of joints a set of gains (scalars, (n,), (n, n)) describes."""
+    return max((np.shape(g)[0] for g in gains if np.ndim(g) > 0), default=1)
+
+
 def _H_matrix(robot: Robot, H, q, beta: float = 0.0) -> np.ndarray:
     """H as an (nv, nv) matrix at configuration q."""
     n = robot.nv
@@ -86,8 +91,8 @@ def contact_stiffness(K, H, Omega) -> np.ndarray:
     H constant (diagonal or full); for H = alpha M use inertia_stiffness."""
     if isinstance(H, InertiaScaled):
         raise ValueError("H: an inertia-scaled H gives a configuration-dependent stiffness: use inertia_stiffness(robot, alpha, K, q)")
+    n = _size(K, H, Omega)
     Hm = np.asarray(H, dtype=float)
-    n = Hm.shape[0] if Hm.ndim == 2 else (Hm.size if Hm.ndim == 1 else np.size(K) if np.ndim(K) else np.size(Omega))
     Hm = np.diag(_diagonal("H", Hm, n)) if Hm.ndim < 2 else Hm
     return np.diag(_diagonal("K", K, n)) + Hm @ np.diag(_diagonal("Omega", Omega, n))
 
@@ -105,9 +110,8 @@ def design_stiffness(K_eff, H, Omega) -> StiffnessDesign:
     > -1 (eq. 26, H constant and diagonal), i.e. K_eff > 0. Refuses K_eff <= 0."""
     if isinstance(H, InertiaScaled) or np.ndim(H) == 2:
         raise ValueError("H: the design of eq. (22) needs a constant diagonal H (scalar or (nv,))")
-    h = np.atleast_1d(np.asarray(H, dtype=float))
-    n = max(h.size, np.size(K_eff), np.size(Omega))
-    h = _diagonal("H", h if h.size > 1 else float(h[0]), n)
+    n = _size(K_eff, H, Omega)
+    h = _diagonal("H", H, n)
     Om = _diagonal("Omega", Omega, n)
     Ke = _diagonal("K_eff", K_eff, n)
     for name, v in (("H", h), ("Omega", Om)):
@@ -136,7 +140,7 @@ def inertia_stiffness(robot: Robot, alpha: float, K, q) -> np.ndarray:
 def shift_stiffness(K, Omega, Omega_new):
     """Keep Gamma = K Omega constant (the rate of (19) stays) while moving to Omega_new:
     returns K_new = K Omega / Omega_new (Sec. 3.2)."""
-    n = max(np.size(K), np.size(Omega), np.size(Omega_new))
+    n = _size(K, Omega, Omega_new)
     K, Om, On = _diagonal("K", K, n), _diagonal("Omega", Omega, n), _diagonal("Omega_new", Omega_new, n)
     bad = np.flatnonzero(~(On > 0))
     if bad.size:
