@@ -33,7 +33,7 @@ find_package(pinocchio REQUIRED)
 find_package(tinyxml2 REQUIRED)
 find_package(console_bridge REQUIRED)
 
-add_library(gtc_core STATIC cpp/src/robot.cpp cpp/src/dynamics.cpp cpp/src/regressor.cpp cpp/src/adaptive.cpp cpp/src/timing.cpp cpp/src/controller.cpp cpp/src/baselines.cpp cpp/src/observer.cpp cpp/src/plant.cpp cpp/src/elastic_plant.cpp cpp/src/rollout.cpp cpp/src/task_controller.cpp)
+add_library(gtc_core STATIC cpp/src/robot.cpp cpp/src/dynamics.cpp cpp/src/tree_dynamics.cpp cpp/src/regressor.cpp cpp/src/adaptive.cpp cpp/src/timing.cpp cpp/src/controller.cpp cpp/src/baselines.cpp cpp/src/observer.cpp cpp/src/plant.cpp cpp/src/elastic_plant.cpp cpp/src/rollout.cpp cpp/src/task_controller.cpp)
 add_library(gtc::gtc_core ALIAS gtc_core)
 target_include_directories(gtc_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/include>

@@ -3,20 +3,19 @@
 
 #include "gtc/errors.hpp"
 
-#include "backward_step.hpp"
+#include "tree_dynamics.hpp"
 
 #include <pinocchio/algorithm/aba.hpp>
-#include <pinocchio/algorithm/cholesky.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
-#include <pinocchio/multibody/visitor.hpp>
 
 namespace gtc {
 namespace {
 
-bool allFinite(const VectorIn& x) noexcept { return x.allFinite(); }
+// without branches: x * 0 is 0 for every finite x and NaN otherwise
+bool allFinite(const VectorIn& x) noexcept { return (x.array() * 0.0).sum() == 0.0; }
 
 bool sizesOk(const Robot& robot, const Workspace& ws) noexcept {
   return ws.zero.size() == robot.nv();
@@ -39,79 +38,17 @@ Status checkArguments(const Robot& robot, const Workspace& ws, const VectorIn& q
 // finite inputs can still overflow (e.g. q = 1e308): every result is checked
 template <typename Derived>
 Status resultStatus(const Eigen::MatrixBase<Derived>& out) noexcept {
-  return out.allFinite() ? Status::kOk : Status::kNonFiniteResult;
+  return (out.array() * 0.0).sum() == 0.0 ? Status::kOk : Status::kNonFiniteResult;
 }
-
-// forward step of the passivity pass for body i (body-frame spatial algebra):
-//   v_i  = iX_p v_p  + S_i qd_i                       actual velocity
-//   vr_i = iX_p vr_p + S_i qdr_i                      reference velocity
-//   ar_i = iX_p ar_p + S_i qddr_i + v_i x (S_i qdr_i) reference acceleration,
-//                                                     d/dt(J_i) qd_ref included
-//   f_i  = I_i ar_i + B_i(v_i) vr_i                   body force
-// with the body Coriolis matrix of Echeandia and Wensing (2021)
-//   B(v) vr = 1/2 [ v x* (I vr) + vr x* (I v) - I (v x vr) ],
-// which makes sum_i J_i^T (I_i J_i_dot + B_i J_i) the Christoffel C(q, qd).
-// For vr = v it reduces to RNEA's v x* (I v). All supported joints are 1-DoF
-// with a constant subspace S, so the joint bias c = S_dot qd is zero.
-//
-// The force is evaluated at the centre of mass, where I = diag(m 1, I_c) and
-// B(v) vr works out to (m wr x nu_c, 1/2 [w x I_c wr + wr x I_c w - I_c (w x wr)])
-// with nu_c the linear velocity of the CoM and w, wr the angular velocities;
-// then it is moved back to the body origin. This is about half the work of
-// three spatial inertia products.
-struct PassivityForwardStep : pinocchio::fusion::JointUnaryVisitorBase<PassivityForwardStep> {
-  using ArgsType = boost::fusion::vector<const pinocchio::Model&, pinocchio::Data&, Workspace&,
-                                         const VectorIn&, const VectorIn&, const VectorIn&,
-                                         const VectorIn&>;
-
-  template <typename JointModel>
-  static void algo(const pinocchio::JointModelBase<JointModel>& jmodel,
-                   pinocchio::JointDataBase<typename JointModel::JointDataDerived>& jdata,
-                   const pinocchio::Model& model, pinocchio::Data& data, Workspace& ws,
-                   const VectorIn& q, const VectorIn& qd, const VectorIn& qd_ref,
-                   const VectorIn& qdd_ref) {
-    using Eigen::Vector3d;
-    const pinocchio::JointIndex i = jmodel.id();
-    const pinocchio::JointIndex parent = model.parents[i];
-    jmodel.calc(jdata.derived(), q, qd);
-
-    // kinematics of the joint
-    data.liMi[i] = model.jointPlacements[i] * jdata.M();
-    const pinocchio::Motion vj_ref = jdata.S() * jmodel.jointVelocitySelector(qd_ref);
-    data.v[i] = jdata.v();
-    ws.vr[i] = vj_ref;
-    if (parent > 0) {
-      data.v[i] += data.liMi[i].actInv(data.v[parent]);
-      ws.vr[i] += data.liMi[i].actInv(ws.vr[parent]);
-    }
-    ws.ar[i] = data.liMi[i].actInv(ws.ar[parent]);
-    ws.ar[i] += jdata.S() * jmodel.jointVelocitySelector(qdd_ref);
-    ws.ar[i] += data.v[i].cross(vj_ref);
-
-    // body force at the CoM c: F = m (a_c + wr x nu_c), N = I_c alpha_r + B's torque
-    const pinocchio::Inertia& I = model.inertias[i];
-    const Vector3d& c = I.lever();
-    const Vector3d w = data.v[i].angular();
-    const Vector3d wr = ws.vr[i].angular();
-    const Vector3d alpha_r = ws.ar[i].angular();
-    const Vector3d nu_c = data.v[i].linear() + w.cross(c);
-    const Vector3d a_c = ws.ar[i].linear() + alpha_r.cross(c);
-    const Vector3d F = I.mass() * (a_c + wr.cross(nu_c));
-    const Vector3d Icw = I.inertia() * w;
-    const Vector3d Icwr = I.inertia() * wr;
-    const Vector3d N = I.inertia() * (alpha_r - 0.5 * w.cross(wr)) +
-                       0.5 * (w.cross(Icwr) + wr.cross(Icw));
-    data.f[i].linear() = F;
-    data.f[i].angular() = N + c.cross(F);
-  }
-};
 
 }  // namespace
 
 Workspace::Workspace(const Robot& robot)
     : data(robot.model()),
-      vr(robot.model().njoints, pinocchio::Motion::Zero()),
-      ar(robot.model().njoints, pinocchio::Motion::Zero()),
+      bodies(robot.tree().size()),
+      H(Eigen::MatrixXd::Zero(robot.nv(), robot.nv())),
+      d_inv(Eigen::VectorXd::Zero(robot.nv())),
+      bias(Eigen::VectorXd::Zero(robot.nv())),
       J(6, robot.nv()),
       zero(Eigen::VectorXd::Zero(robot.nv())) {
   J.setZero();
@@ -134,10 +71,10 @@ Status massMatrix(const Robot& robot, Workspace& ws, const VectorIn& q, MatrixOu
     M.setZero();
     return Status::kNonFinite;
   }
-  pinocchio::crba(robot.model(), ws.data, q, pinocchio::Convention::WORLD);
-  // CRBA fills the upper triangle
-  ws.data.M.triangularView<Eigen::StrictlyLower>() = ws.data.M.transpose();
-  M = ws.data.M;
+  // the CRBA of tree_dynamics.cpp fills the diagonal and the upper triangle
+  detail::treeKinematics(robot, ws, q);
+  detail::treeMassMatrix(robot, ws);
+  M = ws.H.selfadjointView<Eigen::Upper>();
   return resultStatus(M);
 }
 
@@ -183,24 +120,28 @@ Status forwardDynamics(const Robot& robot, Workspace& ws, const VectorIn& q, con
 
 Status forwardDynamicsCholesky(const Robot& robot, Workspace& ws, const VectorIn& q,
                                const VectorIn& qd, const VectorIn& tau, VectorOut qdd) noexcept {
-  const pinocchio::Model& model = robot.model();
-  pinocchio::Data& data = ws.data;
   if (const Status st = checkArguments(robot, ws, q, qd, tau, qdd); st != Status::kOk)
     return st;
-  // M (upper triangle, armature on the diagonal) and the bias C qd + g
-  pinocchio::crba(model, data, q, pinocchio::Convention::LOCAL);
-  pinocchio::nonLinearEffects(model, data, q, qd);
-  // M = U D U^T, then qdd = M^-1 (tau - C qd - g)
-  pinocchio::cholesky::decompose(model, data);
-  qdd = tau - data.nle;
-  pinocchio::cholesky::solve(model, data, qdd);
+  // the bias C qd + g (the RNEA at qdd = 0) and M
+  detail::treeKinematics(robot, ws, q);
+  detail::treeBiasAndMassMatrix(robot, ws, qd, ws.bias);
+  // qdd = M^-1 (tau - C qd - g)
+  qdd = tau - ws.bias;
+  detail::treeSolve(robot, ws, qdd);
   return resultStatus(qdd);
 }
 
+// the passivity pass (tree_dynamics.cpp): Niemeyer and Slotine's Newton-Euler
+// form with the body Coriolis matrix of Echeandia and Wensing (2021),
+//   B(v) vr = 1/2 [ v x* (I vr) + vr x* (I v) - I (v x vr) ],
+// which makes sum_i J_i^T (I_i J_i_dot + B_i J_i) the Christoffel C(q, qd).
+// For vr = v it reduces to RNEA's v x* (I v). The force is evaluated at the
+// centre of mass, where I = diag(m 1, I_c) and B(v) vr works out to
+// (m wr x nu_c, 1/2 [w x I_c wr + wr x I_c w - I_c (w x wr)]), with nu_c the
+// linear velocity of the CoM and w, wr the angular velocities: about half the
+// work of three spatial inertia products.
 Status passivityTorque(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
                        const VectorIn& qd_ref, const VectorIn& qdd_ref, VectorOut tau) noexcept {
-  const pinocchio::Model& model = robot.model();
-  pinocchio::Data& data = ws.data;
   const int n = robot.nv();
   if (!sizesOk(robot, ws) || q.size() != n || qd.size() != n || qd_ref.size() != n ||
       qdd_ref.size() != n || tau.size() != n)
@@ -209,24 +150,10 @@ Status passivityTorque(const Robot& robot, Workspace& ws, const VectorIn& q, con
     tau.setZero();
     return Status::kNonFinite;
   }
-
-  // gravity enters as an upward acceleration of the base
-  data.v[0].setZero();
-  ws.vr[0].setZero();
-  ws.ar[0] = -model.gravity;
-
-  using Forward = PassivityForwardStep;
-  Forward::ArgsType forward_args(model, data, ws, q, qd, qd_ref, qdd_ref);
-  for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i)
-    Forward::run(model.joints[i], data.joints[i], forward_args);
-
-  using Backward = detail::ForceBackwardStep;
-  Backward::ArgsType backward_args(model, data);
-  for (pinocchio::JointIndex i = static_cast<pinocchio::JointIndex>(model.njoints - 1); i > 0; --i)
-    Backward::run(model.joints[i], data.joints[i], backward_args);
-
+  detail::treeKinematics(robot, ws, q);
+  detail::treePassivity(robot, ws, qd, qd_ref, qdd_ref, tau);
   // reflected rotor inertia: a constant diagonal of M, so no Coriolis part
-  tau = data.tau + model.armature.cwiseProduct(qdd_ref);
+  tau += robot.model().armature.cwiseProduct(qdd_ref);
   return resultStatus(tau);
 }
 

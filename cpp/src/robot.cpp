@@ -9,6 +9,7 @@
 #include <pinocchio/parsers/urdf.hpp>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <console_bridge/console.h>
 #include <tinyxml2.h>
 #include <urdf_parser/urdf_parser.h>
@@ -171,6 +172,59 @@ void checkDataFits(const std::string& source, int nv) {
        << have / 1e9 << " GB of physical memory";
     throw ModelError(os.str());
   }
+}
+
+// the tree as tree_dynamics.cpp reads it. Every joint here is a 1-DoF
+// revolute or prismatic joint (checked by build); its axis is read from
+// Pinocchio's motion subspace S, and the joint transform the passes assume is
+// checked against Pinocchio's at one angle, so that a joint type this code
+// does not know is refused instead of simulated wrongly.
+std::vector<gtc::detail::TreeJoint> treeJoints(const std::string& source,
+                                          const pinocchio::Model& model) {
+  using Eigen::Matrix3d;
+  using Eigen::Vector3d;
+  const auto njoints = static_cast<pinocchio::JointIndex>(model.njoints);
+  std::vector<Matrix3d> P(njoints, Matrix3d::Identity());  // body frame' = body frame P
+  std::vector<gtc::detail::TreeJoint> tree;
+  for (pinocchio::JointIndex i = 1; i < njoints; ++i) {
+    const std::string joint = source + ": joint '" + model.names[i] + "'";
+    if (model.idx_vs[i] != static_cast<int>(i) - 1)
+      throw ModelError(joint + ": coordinates are not in joint order");
+    auto jdata = model.joints[i].createData();
+    const double q_test = 0.7;
+    model.joints[i].calc(jdata, Eigen::VectorXd::Constant(1, q_test));
+    const Eigen::Matrix<double, 6, 1> S = jdata.S().matrix();  // (linear; angular)
+    gtc::detail::TreeJoint t;
+    t.revolute = S.head<3>().norm() == 0.0;
+    const Vector3d axis = t.revolute ? Vector3d(S.tail<3>()) : Vector3d(S.head<3>());
+    P[i] = Eigen::Quaterniond::FromTwoVectors(Vector3d::UnitZ(), axis).toRotationMatrix();
+    // the transform the passes assume: a rotation about the axis, or a
+    // translation along it
+    const pinocchio::SE3 M = jdata.M();
+    const Matrix3d Rz = Eigen::AngleAxisd(q_test, Vector3d::UnitZ()).toRotationMatrix();
+    const bool one_axis = S.head<3>().norm() == 0.0 || S.tail<3>().norm() == 0.0;
+    const bool rotation_ok =
+        t.revolute ? (M.rotation() - P[i] * Rz * P[i].transpose()).norm() < 1e-12
+                   : (M.rotation() - Matrix3d::Identity()).norm() < 1e-12;
+    const bool translation_ok = t.revolute ? M.translation().norm() < 1e-12
+                                           : (M.translation() - q_test * axis).norm() < 1e-12;
+    if (std::abs(axis.norm() - 1.0) > 1e-12 || !one_axis || !rotation_ok || !translation_ok)
+      throw ModelError(joint + ": not a revolute or prismatic joint about a unit axis (" +
+                       model.joints[i].shortname() + ")");
+    const auto parent = model.parents[i];
+    t.parent = static_cast<int>(parent) - 1;
+    const pinocchio::SE3& X = model.jointPlacements[i];
+    t.E = P[parent].transpose() * X.rotation() * P[i];
+    t.p0 = P[parent].transpose() * X.translation();
+    const pinocchio::Inertia& I = model.inertias[i];
+    t.mass = I.mass();
+    t.c = P[i].transpose() * I.lever();
+    t.h = t.mass * t.c;
+    t.Ic = P[i].transpose() * I.inertia().matrix() * P[i];
+    t.Io = t.Ic + t.mass * (t.c.squaredNorm() * Matrix3d::Identity() - t.c * t.c.transpose());
+    tree.push_back(t);
+  }
+  return tree;
 }
 
 }  // namespace
@@ -343,6 +397,7 @@ Robot Robot::build(const std::string& source, const std::string& xml,
   }
   robot.name_ = tree->getName();
   robot.violations_ = std::move(violations);
+  robot.tree_ = treeJoints(source, model);
   return robot;
 }
 

@@ -1,5 +1,5 @@
-// Arms used by the C++ tests: two from the example-robot-data wheel and a
-// small inline URDF with a continuous and a prismatic joint.
+// Arms used by the C++ tests: two from the example-robot-data wheel, a small
+// inline URDF with a continuous and a prismatic joint, and a branched tree.
 #pragma once
 
 #include "gtc/robot.hpp"
@@ -37,6 +37,42 @@ inline const char* kThreeJointUrdf = R"(<?xml version="1.0"?>
     <limit lower="-0.1" upper="0.2" effort="100" velocity="0.5"/></joint>
 </robot>)";
 
+// a branched tree (two branches off l1, a second root at the base) with
+// unaligned, negative and diagonal axes, a prismatic joint and a fixed link:
+// the recursive passes' parent bookkeeping and axis handling beyond a chain
+inline const char* kBranchedTreeUrdf = R"(<?xml version="1.0"?>
+<robot name="branched_tree">
+  <link name="base"/>
+  <link name="l1"><inertial><origin xyz="0.02 -0.01 0.12" rpy="0.2 0 0.1"/><mass value="3.0"/>
+    <inertia ixx="0.05" iyy="0.06" izz="0.04" ixy="0.002" ixz="-0.001" iyz="0.003"/></inertial></link>
+  <link name="l2"><inertial><origin xyz="0.1 0.03 0.05"/><mass value="1.2"/>
+    <inertia ixx="0.01" iyy="0.012" izz="0.008" ixy="0.0005" ixz="0" iyz="-0.0004"/></inertial></link>
+  <link name="l3"><inertial><origin xyz="0.0 0.04 -0.02"/><mass value="0.6"/>
+    <inertia ixx="0.003" iyy="0.004" izz="0.002" ixy="0" ixz="0.0002" iyz="0"/></inertial></link>
+  <link name="l4"><inertial><origin xyz="-0.05 0.0 0.15"/><mass value="1.5"/>
+    <inertia ixx="0.02" iyy="0.02" izz="0.01" ixy="0.001" ixz="0.001" iyz="0.001"/></inertial></link>
+  <link name="l4_tip"><inertial><origin xyz="0 0 0.05"/><mass value="0.3"/>
+    <inertia ixx="0.001" iyy="0.001" izz="0.0005" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="l5"><inertial><origin xyz="0.1 0.1 0.0"/><mass value="0.9"/>
+    <inertia ixx="0.006" iyy="0.007" izz="0.005" ixy="-0.0003" ixz="0" iyz="0"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0.1" rpy="0.1 0.2 0.3"/><axis xyz="0.3 -0.5 0.8"/>
+    <limit lower="-3" upper="3" effort="80" velocity="2"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0.1 0 0.3"/><axis xyz="0 0 -1"/>
+    <limit lower="-3" upper="3" effort="40" velocity="2"/></joint>
+  <joint name="j3" type="prismatic"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0 0.2 0" rpy="0.4 0 -0.2"/><axis xyz="0 1 1"/>
+    <limit lower="-0.1" upper="0.2" effort="100" velocity="0.5"/></joint>
+  <joint name="j4" type="revolute"><parent link="l1"/><child link="l4"/>
+    <origin xyz="-0.1 0.05 0.3" rpy="0 -0.3 0"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="40" velocity="2"/></joint>
+  <joint name="j4_tip" type="fixed"><parent link="l4"/><child link="l4_tip"/>
+    <origin xyz="0 0 0.3"/></joint>
+  <joint name="j5" type="continuous"><parent link="base"/><child link="l5"/>
+    <origin xyz="0.3 0 0.05"/><axis xyz="-1 0 0"/><limit effort="30" velocity="3"/></joint>
+</robot>)";
+
 inline std::string robotsDir() { return GTC_ROBOTS_DIR; }
 
 inline gtc::Robot panda() {
@@ -52,7 +88,9 @@ inline gtc::Robot ur5() {
 
 inline gtc::Robot threeJoint() { return gtc::Robot::fromUrdfString(kThreeJointUrdf); }
 
-inline std::vector<gtc::Robot> allArms() { return {panda(), ur5(), threeJoint()}; }
+inline gtc::Robot branchedTree() { return gtc::Robot::fromUrdfString(kBranchedTreeUrdf); }
+
+inline std::vector<gtc::Robot> allArms() { return {panda(), ur5(), threeJoint(), branchedTree()}; }
 
 // random trials per test: GTC_TEST_TRIALS, else 50
 inline int trials() {

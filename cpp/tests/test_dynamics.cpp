@@ -51,6 +51,30 @@ TEST(PassivityTorque, EqualsMassCoriolisGravityFromPinocchio) {
   }
 }
 
+// gtc's CRBA against Pinocchio's; in between, forward dynamics factors the
+// same workspace's matrix in place, which the next call must not see
+TEST(MassMatrix, EqualsPinocchioCrbaOnEveryArm) {
+  std::mt19937 gen{9};
+  for (const gtc::Robot& robot : gtc_test::allArms()) {
+    pinocchio::Data ref(robot.model());
+    gtc::Workspace ws(robot);
+    const int n = robot.nv();
+    MatrixXd M(n, n);
+    VectorXd qdd(n);
+    for (int t = 0; t < trials(); ++t) {
+      const VectorXd q = randomConfiguration(gen, robot);
+      pinocchio::crba(robot.model(), ref, q);
+      ref.M.triangularView<Eigen::StrictlyLower>() = ref.M.transpose();
+      ASSERT_EQ(gtc::massMatrix(robot, ws, q, M), gtc::Status::kOk);
+      EXPECT_LT(relativeError(M, ref.M), 1e-12) << robot.name() << " trial " << t;
+      EXPECT_EQ(M, M.transpose()) << robot.name();
+      ASSERT_EQ(gtc::forwardDynamicsCholesky(robot, ws, q, randomVector(gen, n, 1.0),
+                                             randomVector(gen, n, 10.0), qdd),
+                gtc::Status::kOk);
+    }
+  }
+}
+
 TEST(PassivityTorque, WithReferenceEqualToVelocityIsRnea) {
   std::mt19937 gen{8};
   for (const gtc::Robot& robot : gtc_test::allArms()) {

@@ -25,8 +25,8 @@ using gtc_test::randomConfiguration;
 using gtc_test::randomVector;
 using gtc_test::trials;
 
-// the example-robot-data arms (as gtc.Robot.example builds them) and the
-// inline three-joint arm, each without and with armature
+// the example-robot-data arms (as gtc.Robot.example builds them), the
+// inline three-joint arm and the branched tree, each without and with armature
 std::vector<gtc::Robot> exampleArms() {
   struct Arm {
     const char* path;
@@ -52,6 +52,7 @@ std::vector<gtc::Robot> exampleArms() {
     gtc::RobotOptions o;
     if (armature > 0) o.armature = VectorXd::Constant(1, armature);
     out.push_back(gtc::Robot::fromUrdfString(gtc_test::kThreeJointUrdf, o));
+    out.push_back(gtc::Robot::fromUrdfString(gtc_test::kBranchedTreeUrdf, o));
   }
   return out;
 }

@@ -30,6 +30,22 @@ using Vector6Out = Eigen::Ref<Eigen::Matrix<double, 6, 1>>;
 // LOCAL_WORLD_ALIGNED (origin at the frame, axes of the world)
 using ReferenceFrame = pinocchio::ReferenceFrame;
 
+namespace detail {
+// one body's state in the recursive passes of tree_dynamics.cpp (body frame,
+// joint axis along z; see gtc::detail::TreeJoint)
+struct TreeBody {
+  Eigen::Matrix3d R;            // parent <- body rotation at q
+  Eigen::Vector3d p;            // body origin in the parent frame [m]
+  Eigen::Vector3d w, v;         // angular and linear velocity
+  Eigen::Vector3d wr;           // angular reference velocity
+  Eigen::Vector3d alpha, a;     // reference acceleration, angular and linear
+  Eigen::Vector3d F, N;         // body force and moment about the origin
+  double m = 0.0;               // composite inertia: mass,
+  Eigen::Vector3d h;            // first moment,
+  Eigen::Matrix3d Io;           // rotational inertia about the origin
+};
+}  // namespace detail
+
 // everything mutable that the dynamics calls touch; built once per Robot.
 // Not shareable between threads (one Workspace per thread).
 class Workspace {
@@ -39,15 +55,17 @@ class Workspace {
   // Pinocchio's Data, without its second-order derivative tensors (freed:
   // 32 nv^3 bytes; an algorithm that needs them needs a Data of its own)
   pinocchio::Data data;
-  // the passivity pass: per joint, reference velocity and acceleration of
-  // the body [spatial, body frame]
-  std::vector<pinocchio::Motion> vr;
-  std::vector<pinocchio::Motion> ar;
+  // the recursive passes of passivityTorque and forwardDynamicsCholesky
+  std::vector<detail::TreeBody> bodies;         // one per joint
+  Eigen::MatrixXd H;                            // (nv, nv) M(q), then its L^T D L
+  Eigen::VectorXd d_inv;                        // (nv,) D^-1 of H = L^T D L
+  Eigen::VectorXd bias;                         // (nv,) C(q, qd) qd + g(q)
   Eigen::Matrix<double, 6, Eigen::Dynamic> J;  // (6, nv)
   Eigen::VectorXd zero;                         // (nv,) zeros
 };
 
-// M(q) [kg m^2], symmetric, armature on the diagonal (Pinocchio's CRBA)
+// M(q) [kg m^2], symmetric, armature on the diagonal (the CRBA on gtc's own
+// passes, tree_dynamics.cpp; equal to Pinocchio's to rounding)
 Status massMatrix(const Robot& robot, Workspace& ws, const VectorIn& q, MatrixOut M) noexcept;
 
 // C(q, qd) in the Christoffel form: C qd is the Coriolis/centrifugal torque
@@ -66,11 +84,12 @@ Status inverseDynamics(const Robot& robot, Workspace& ws, const VectorIn& q, con
 Status forwardDynamics(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
                        const VectorIn& tau, VectorOut qdd) noexcept;
 
-// the same qdd by factoring M instead of ABA: M(q) from Pinocchio's CRBA,
-// M = U D U^T by Pinocchio's cholesky::decompose (it visits only the entries
-// the kinematic tree leaves non-zero), the bias C(q, qd) qd + g(q) from one
-// RNEA pass at qdd = 0, then two triangular solves. Equal to forwardDynamics
-// to rounding; for 7-joint arms it is cheaper (benchmarks/RESULTS.md).
+// the same qdd by factoring M instead of ABA: M(q) by the CRBA, M = L^T D L
+// (visiting only the entries the kinematic tree leaves non-zero), the bias
+// C(q, qd) qd + g(q) from one RNEA pass at qdd = 0, then two triangular
+// solves; gtc's own passes for trees of 1-DoF joints (tree_dynamics.cpp).
+// Equal to forwardDynamics to rounding; for 7-joint arms it is cheaper
+// (benchmarks/RESULTS.md).
 Status forwardDynamicsCholesky(const Robot& robot, Workspace& ws, const VectorIn& q,
                                const VectorIn& qd, const VectorIn& tau, VectorOut qdd) noexcept;
 

@@ -31,6 +31,25 @@
 
 namespace gtc {
 
+namespace detail {
+// one joint of the kinematic tree as the recursive passes of
+// tree_dynamics.cpp read it, built once per Robot from Pinocchio's model. The
+// body frame is re-expressed (rotated by a constant P with P z = axis) so that
+// every joint moves along or about its own z axis: the joint rotation is then
+// a plane rotation and S^T f picks one component.
+struct TreeJoint {
+  int parent = -1;       // index of the parent joint, -1 for the base
+  bool revolute = true;  // else prismatic
+  Eigen::Matrix3d E;     // parent <- body rotation at q = 0 (P_parent^T R_0 P)
+  Eigen::Vector3d p0;    // joint origin in the parent frame [m]
+  double mass = 0.0;     // body mass [kg]
+  Eigen::Vector3d c;     // centre of mass [m]
+  Eigen::Vector3d h;     // first moment m c [kg m]
+  Eigen::Matrix3d Ic;    // rotational inertia about the CoM [kg m^2]
+  Eigen::Matrix3d Io;    // rotational inertia about the body origin [kg m^2]
+};
+}  // namespace detail
+
 enum class JointKind : int { kRevolute = 0, kContinuous = 1, kPrismatic = 2 };
 
 // what a physically inconsistent link does at load
@@ -98,6 +117,9 @@ class Robot {
   // index of a frame by name; throws gtc::ModelError if there is none
   pinocchio::FrameIndex frameId(const std::string& name) const;
   std::vector<std::string> frameNames() const;
+  // the model as the fast recursive passes read it (one entry per joint, in
+  // coordinate order)
+  const std::vector<detail::TreeJoint>& tree() const noexcept { return tree_; }
 
  private:
   Robot() = default;
@@ -110,6 +132,7 @@ class Robot {
   std::vector<JointKind> joint_kinds_;
   pinocchio::FrameIndex ee_frame_ = 0;
   std::vector<LinkViolation> violations_;
+  std::vector<detail::TreeJoint> tree_;
 };
 
 }  // namespace gtc
