@@ -109,8 +109,11 @@ void crbaStep(const Robot& robot, Workspace& ws, int k) noexcept {
 //   alpha = R^T alpha_p + z qdd_ref + w x z qd_ref   a = R^T (a_p + alpha_p x p) + v x z qd_ref
 // (prismatic: v += z qd, a += z qdd_ref + w x z qd_ref), the base moving with
 // a = -g. The body force, at the CoM c as in dynamics.cpp's derivation:
-//   F = m (a_c + wr x nu_c),  N_c = I_c (alpha - w x wr / 2) + (w x I_c wr + wr x I_c w) / 2
+//   F = m (a_c + wr x nu_c),  N_c = I_c alpha + (w x I_c wr + wr x I_c w - I_c (w x wr)) / 2
 // with nu_c = v + w x c and a_c = a + alpha x c; N = N_c + c x F at the origin.
+// For a symmetric I, (I a) x b + a x (I b) = (tr(I) 1 - I)(a x b), so that
+//   N_c = I_c alpha + w x I_c wr - tr(I_c) (w x wr) / 2,
+// one inertia product fewer.
 // Only the angular part of the reference velocity enters B(v) vr at the CoM,
 // so its linear part is never formed.
 // backward: tau = z . N (revolute) or z . F (prismatic), and the parent takes
@@ -160,14 +163,12 @@ void passivityPass(const Robot& robot, Workspace& ws, const VectorIn& qd, const 
     }
     const Vector3d nu_c = b.v + b.w.cross(j.c);
     const Vector3d a_c = b.a + b.alpha.cross(j.c);
-    const Vector3d Icw = j.Ic * b.w;
     if constexpr (kBias) {
       b.F = j.mass * (a_c + b.w.cross(nu_c));
-      b.N = j.Ic * b.alpha + b.w.cross(Icw) + j.c.cross(b.F);
+      b.N = j.Ic * b.alpha + b.w.cross(j.Ic * b.w) + j.c.cross(b.F);
     } else {
       b.F = j.mass * (a_c + b.wr.cross(nu_c));
-      const Vector3d Icwr = j.Ic * b.wr;
-      b.N = j.Ic * (b.alpha - 0.5 * b.w.cross(b.wr)) + 0.5 * (b.w.cross(Icwr) + b.wr.cross(Icw)) +
+      b.N = j.Ic * b.alpha + b.w.cross(j.Ic * b.wr) - (0.5 * j.Ic.trace()) * b.w.cross(b.wr) +
             j.c.cross(b.F);
     }
   }
