@@ -1,7 +1,8 @@
 // Speed of the elastic-joint closed loop (gtc::ElasticPlant under the GTC)
-// against its floor: what its substeps must cost with plain Pinocchio calls,
-//   trapezoidal: per substep one ABA (of the link model with armature added);
-//   RK4:         per substep four ABA;
+// against its floor: what its substeps must cost in forward-dynamics calls
+// (gtc::forwardDynamicsCholesky, the plant's own),
+//   trapezoidal: per substep one (of the link model with S on the diagonal);
+//   RK4:         per substep four;
 // each run the same number of times as in the rollout, alternated with the
 // rollout in one process (both sides of each ratio measured in pairs).
 // Prints one JSON object per line.
@@ -20,7 +21,6 @@
 #include <gtc/robot.hpp>
 #include <gtc/rollout.hpp>
 
-#include <pinocchio/algorithm/aba.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -164,16 +164,19 @@ int main(int argc, char** argv) {
     gtc::ElasticPlant plant(robot, po, e);
     const long substeps_per_run = static_cast<long>(T) * plant.innerSteps() * plant.substeps();
 
-    // the floor: the substeps' own Pinocchio calls on a moving state
-    pinocchio::Model model = robot.model();
-    model.armature.array() += 0.01;
-    pinocchio::Data data(model);
+    // the floor: the substeps' own forward-dynamics calls (gtc's CRBA + L^T D L
+    // + RNEA, as the plant makes them) on a moving state
+    gtc::Workspace fws(robot);
     const int calls_per_substep = integrator == 0 ? 1 : 4;
-    VectorXd q = qr.row(0).transpose(), v = VectorXd::Constant(n, 0.3), tau = VectorXd::Zero(n);
+    VectorXd q = qr.row(0).transpose(), v = VectorXd::Constant(n, 0.3), tau = VectorXd::Zero(n),
+             a = VectorXd::Zero(n);
     auto floor_run = [&] {
       for (long s = 0; s < substeps_per_run; ++s) {
         q[s % n] += 1e-7;
-        for (int c = 0; c < calls_per_substep; ++c) sink += pinocchio::aba(model, data, q, v, tau)[0];
+        for (int c = 0; c < calls_per_substep; ++c) {
+          gtc::forwardDynamicsCholesky(robot, fws, q, v, tau, a);
+          sink += a[0];
+        }
       }
     };
     auto rollout_run = [&] {

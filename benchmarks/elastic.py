@@ -39,7 +39,7 @@ def rows(inertia: str = "cad", seconds: float = 2.0, repetitions: int = 11, max_
 
 
 def table(rs: list) -> str:
-    lines = ["| plant | integrator | substeps per ms | real time | floor (same substeps, plain ABA) | ratio to floor |",
+    lines = ["| plant | integrator | substeps per ms | real time | floor (same substeps, forward dynamics alone) | ratio to floor |",
              "|---|---|---|---|---|---|"]
     for r in rs:
         if r["kind"] == "elastic_rollout":
@@ -57,13 +57,13 @@ def table(rs: list) -> str:
 
 
 def pair_lines(rs: list) -> list:
-    """run.py's pair protocol: the elastic rollout contains its floor (the substeps' ABA calls)."""
+    """run.py's pair protocol: the elastic rollout contains its floor (the substeps' forward-dynamics calls)."""
     out = []
     for r in rs:
         if r["kind"] == "elastic_rollout":
             out.append(json.dumps({
                 "kind": "pair", "a": f"elastic rollout ({r['integrator']}, {r['inner_steps']} x {r['substeps']} substeps)",
-                "b": "floor: its substeps' ABA calls", "a_samples": r["us_per_period_samples"],
+                "b": "floor: its substeps' forward-dynamics calls", "a_samples": r["us_per_period_samples"],
                 "b_samples": r["floor_us_per_period_samples"], "unit": "us", "robot": r["robot"], "contains": True,
                 "check": "" if r["failure"] == "none" else f"the rollout failed: {r['failure']}"}))
     return out

@@ -2,6 +2,8 @@
 
 #include "gtc/errors.hpp"
 
+#include "tree_dynamics.hpp"
+
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 
@@ -157,9 +159,6 @@ ElasticPlant::ElasticPlant(const Robot& robot, const PlantOptions& options,
   G_ = h_ * (0.25 * h_ * K_ + 0.5 * D_);
   Bm_ = B_ + 0.5 * h_ * mv_ + G_;
   Sdiag_ = 0.5 * h_ * lv_ + G_ - G_.cwiseProduct(G_).cwiseQuotient(Bm_);
-  model_s_ = robot.model();
-  model_s_.armature += Sdiag_;
-  data_s_ = pinocchio::Data(model_s_);
 
   for (Eigen::VectorXd* v :
        {&q_, &qd_, &th_, &thd_, &u_, &ext_, &hold_ext_, &tau_m_, &tau_m_sum_, &tau_applied_,
@@ -285,7 +284,7 @@ void ElasticPlant::trapezoidal(double h) noexcept {
   // e = theta - q, d = w - v, f = tau_ext - link Coulomb, G = h (h K / 4 + D / 2):
   //   (M + diag(S)) a = f + K e + (G d + G rw / Bm - (G - G^2 / Bm + h lv) v) / h - C qd - g,
   //   w+ = (rw + G v+) / Bm,   S = G - G^2 / Bm + h lv / 2,   Bm = B + h mv / 2 + G,
-  // one ABA of the model with S added to its armature, at the midpoint
+  // one forward dynamics of the model with S added to its armature, at the midpoint
   // predicted from the last substep's acceleration (second order)
   // (the Coulomb friction too, at the predicted midpoint velocities)
   const double vc = options_.coulomb_velocity;
@@ -301,7 +300,12 @@ void ElasticPlant::trapezoidal(double h) noexcept {
             (G_[i] * d + G_[i] * rw_[i] / Bm_[i] -
              (G_[i] - G_[i] * G_[i] / Bm_[i] + h * lv_[i]) * qd_[i]) / h;
   }
-  a_prev_ = pinocchio::aba(model_s_, data_s_, qs_, vs_, f_);
+  // (M + diag(S)) a = f - C qd - g: gtc's CRBA and L^T D L with S on the diagonal
+  detail::treeKinematics(robot_, ws_, qs_);
+  detail::treeBiasAndMassMatrix(robot_, ws_, vs_, ws_.bias);
+  ws_.H.diagonal() += Sdiag_;
+  a_prev_ = f_ - ws_.bias;
+  detail::treeSolve(robot_, ws_, a_prev_);
   vn_ = qd_ + h * a_prev_;
   wn_ = (rw_ + G_.cwiseProduct(vn_)).cwiseQuotient(Bm_);
   wa_prev_ = (wn_ - thd_) / h;
@@ -320,7 +324,7 @@ void ElasticPlant::derivative(const Eigen::VectorXd& q, const Eigen::VectorXd& v
     f_[i] = tau_J + ext_[i] - lv_[i] * v[i] - lc_[i] * std::tanh(v[i] / vc);
     wd[i] = (tau_m_[i] - tau_J - mv_[i] * w[i] - mc_[i] * std::tanh(w[i] / vc)) / B_[i];
   }
-  a = pinocchio::aba(robot_.model(), ws_.data, q, v, f_);
+  forwardDynamicsCholesky(robot_, ws_, q, v, f_, a);
 }
 
 void ElasticPlant::rk4(double h) noexcept {

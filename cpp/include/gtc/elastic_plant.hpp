@@ -62,8 +62,8 @@
 //     (the trapezoidal rule on the linear part), the motor row (diagonal) is
 //     eliminated in closed form, and what is left for the link is
 //     (M + diag(S)) a = (forces) - C qd - g with S = G - G^2 / B' (G = h (h K_J / 4
-//     + D_J / 2)): one ABA of the link model with S added to its armature, at
-//     the midpoint predicted from the previous substep's acceleration. So a
+//     + D_J / 2)): one forward dynamics of the link model (gtc's CRBA and
+//     L^T D L, dynamics.hpp) with S added to the diagonal of M, at the midpoint predicted from the previous substep's acceleration. So a
 //     substep costs one forward dynamics, a quarter of an RK4 step. A-stable for
 //     any stiffness and damping, second order, and on the linear part it conserves
 //     the spring-mass energy: no numerical damping of the spring modes. On the
@@ -71,7 +71,7 @@
 //     error is O(h^2) and drifts slowly upward: 1.8e-7 of the total over 0.3 s of
 //     free motion at the default step, 1.9e-5 over 3 s, where RK4 at the same step
 //     loses 1.6e-5 in 0.3 s (the stiff mode's energy; tests/test_elastic.py).
-//   kRK4: classical Runge-Kutta on (q, qd, theta, theta_d) with ABA: 4 ABA per
+//   kRK4: classical Runge-Kutta on (q, qd, theta, theta_d): 4 forward dynamics per
 //     substep, stable only for h rho < 2.8 (rho = max(omega_max, the damping
 //     rate)), and it damps the stiff mode numerically (|R(i h w)| = 1 - (h w)^6/144
 //     per step). Kept for comparison.
@@ -83,14 +83,14 @@
 // times 1.1 (an estimate, not a bound).
 // Measured on the CAD LWR under the paper's Exp. 1 gains (K = 10 H, 2 s, one tick
 // of delay, sensor noise) against RK4 at 162 substeps per ms:
-//   trapezoidal, h omega <= 4 / 2 / 1 / 0.5:  6 / 9 / 18 / 33 ABA per ms,
+//   trapezoidal, h omega <= 4 / 2 / 1 / 0.5:  6 / 9 / 18 / 33 forward dynamics per ms,
 //     max |q - q_ref| 2.7e-7 / 1.2e-7 / 3.1e-8 / 9.2e-9 rad (second order),
 //     max |qd - qd_ref| 5.8e-4 / 2.5e-4 / 6.5e-5 / 2.1e-5 rad/s;
-//   RK4, h omega <= 2 / 1:  36 / 72 ABA per ms, 8.4e-9 / 3.9e-10 rad, 6.2e-5 / 4.8e-6 rad/s.
+//   RK4, h omega <= 2 / 1:  36 / 72 forward dynamics per ms, 8.4e-9 / 3.9e-10 rad, 6.2e-5 / 4.8e-6 rad/s.
 // (The tracking error itself is 3e-3 rad.) The trapezoidal rule at the default
 // matches RK4's velocity accuracy at half its cost, keeps the spring modes'
-// energy, and stays stable for any D_J; the closed loop runs at about 1.2 times
-// its floor of one ABA per substep (python benchmarks/elastic.py).
+// energy, and stays stable for any D_J; for the closed loop against its floor of
+// one forward dynamics per substep see python benchmarks/elastic.py.
 //
 // All options are validated at construction (std::invalid_argument naming
 // the field); reset() and step() are noexcept and allocation-free; the noise
@@ -117,7 +117,7 @@ enum class TorqueDerivative : int {
 
 enum class ElasticIntegrator : int {
   kTrapezoidal = 0,  // implicit spring-damper, one CRBA + Cholesky per substep
-  kRK4 = 1,          // explicit, 4 ABA per substep
+  kRK4 = 1,          // explicit, 4 forward dynamics per substep
 };
 
 struct ElasticOptions {
@@ -211,10 +211,8 @@ class ElasticPlant : public PlantInterface {
   // parameters, (nv,)
   Eigen::VectorXd K_, D_, B_, r_, Dt_, mv_, mc_, lv_, lc_, quantum_;
   // trapezoidal constants for the step h_: G, B + h mv / 2 + G, and S, added to
-  // the link model's armature in model_s_ (its own Data)
+  // the diagonal of the link's M(q)
   Eigen::VectorXd G_, Bm_, Sdiag_;
-  pinocchio::Model model_s_;
-  pinocchio::Data data_s_;
   // state and inputs
   Eigen::VectorXd q_, qd_, th_, thd_, u_, ext_, hold_ext_, tau_m_, tau_m_sum_, tau_applied_,
       tau_ext_;
