@@ -71,7 +71,10 @@ Status massMatrix(const Robot& robot, Workspace& ws, const VectorIn& q, MatrixOu
     M.setZero();
     return Status::kNonFinite;
   }
-  // the CRBA of tree_dynamics.cpp fills the diagonal and the upper triangle
+  // the CRBA of tree_dynamics.cpp fills the diagonal and, of the upper
+  // triangle, the entries of ancestor pairs; the others are zero for a tree
+  // (whatever an earlier call left there, e.g. for another robot)
+  ws.H.triangularView<Eigen::StrictlyUpper>().setZero();
   detail::treeKinematics(robot, ws, q);
   detail::treeMassMatrix(robot, ws);
   M = ws.H.selfadjointView<Eigen::Upper>();

@@ -52,7 +52,9 @@ TEST(PassivityTorque, EqualsMassCoriolisGravityFromPinocchio) {
 }
 
 // gtc's CRBA against Pinocchio's; in between, forward dynamics factors the
-// same workspace's matrix in place, which the next call must not see
+// same workspace's matrix in place, and the matrix is filled with junk (as a
+// workspace used for another robot of the same size would leave it): the next
+// call must see neither
 TEST(MassMatrix, EqualsPinocchioCrbaOnEveryArm) {
   std::mt19937 gen{9};
   for (const gtc::Robot& robot : gtc_test::allArms()) {
@@ -65,6 +67,7 @@ TEST(MassMatrix, EqualsPinocchioCrbaOnEveryArm) {
       const VectorXd q = randomConfiguration(gen, robot);
       pinocchio::crba(robot.model(), ref, q);
       ref.M.triangularView<Eigen::StrictlyLower>() = ref.M.transpose();
+      if (t % 2 == 1) ws.H.setConstant(1e3);
       ASSERT_EQ(gtc::massMatrix(robot, ws, q, M), gtc::Status::kOk);
       EXPECT_LT(relativeError(M, ref.M), 1e-12) << robot.name() << " trial " << t;
       EXPECT_EQ(M, M.transpose()) << robot.name();
