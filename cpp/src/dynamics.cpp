@@ -6,7 +6,6 @@
 #include "tree_dynamics.hpp"
 
 #include <pinocchio/algorithm/aba.hpp>
-#include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
@@ -125,12 +124,7 @@ Status forwardDynamicsCholesky(const Robot& robot, Workspace& ws, const VectorIn
                                const VectorIn& qd, const VectorIn& tau, VectorOut qdd) noexcept {
   if (const Status st = checkArguments(robot, ws, q, qd, tau, qdd); st != Status::kOk)
     return st;
-  // the bias C qd + g (the RNEA at qdd = 0) and M
-  detail::treeKinematics(robot, ws, q);
-  detail::treeBiasAndMassMatrix(robot, ws, qd, ws.bias);
-  // qdd = M^-1 (tau - C qd - g)
-  qdd = tau - ws.bias;
-  detail::treeSolve(robot, ws, qdd);
+  detail::treeForwardDynamics(robot, ws, q, qd, tau, qdd);
   return resultStatus(qdd);
 }
 

@@ -4,8 +4,6 @@
 
 #include "tree_dynamics.hpp"
 
-#include <pinocchio/algorithm/aba.hpp>
-#include <pinocchio/algorithm/rnea.hpp>
 
 #include <Eigen/Eigenvalues>
 
@@ -238,7 +236,7 @@ Status ElasticPlant::resetElastic(const VectorIn& q, const VectorIn& qd, const V
   t_ = 0.0;
   // the link acceleration now (the trapezoidal rule's first midpoint prediction)
   f_ = K_.cwiseProduct(th_ - q_) + D_.cwiseProduct(thd_ - qd_);
-  a_prev_ = pinocchio::aba(robot_.model(), ws_.data, q_, qd_, f_);
+  detail::treeForwardDynamics(robot_, ws_, q_, qd_, f_, a_prev_);
   wa_prev_ = -f_.cwiseQuotient(B_);  // the motor's, with tau_m = 0
   rng_.seed(options_.seed);
   normal_.reset();
@@ -266,7 +264,8 @@ Status ElasticPlant::reset(const VectorIn& q, const VectorIn& qd) noexcept {
   // the spring torque that holds the link at zero acceleration
   qs_ = q;
   vs_ = qd;
-  b_ = pinocchio::nonLinearEffects(robot_.model(), ws_.data, qs_, vs_);
+  detail::treeKinematics(robot_, ws_, qs_);
+  detail::treeBiasAndMassMatrix(robot_, ws_, vs_, b_);  // b = C qd + g (M unused)
   ths_ = qs_ + b_.cwiseQuotient(K_);
   return resetElastic(q, qd, ths_, qd);
 }
@@ -300,12 +299,8 @@ void ElasticPlant::trapezoidal(double h) noexcept {
             (G_[i] * d + G_[i] * rw_[i] / Bm_[i] -
              (G_[i] - G_[i] * G_[i] / Bm_[i] + h * lv_[i]) * qd_[i]) / h;
   }
-  // (M + diag(S)) a = f - C qd - g: gtc's CRBA and L^T D L with S on the diagonal
-  detail::treeKinematics(robot_, ws_, qs_);
-  detail::treeBiasAndMassMatrix(robot_, ws_, vs_, ws_.bias);
-  ws_.H.diagonal() += Sdiag_;
-  a_prev_ = f_ - ws_.bias;
-  detail::treeSolve(robot_, ws_, a_prev_);
+  // (M + diag(S)) a = f - C qd - g
+  detail::treeForwardDynamics(robot_, ws_, qs_, vs_, f_, a_prev_, &Sdiag_);
   vn_ = qd_ + h * a_prev_;
   wn_ = (rw_ + G_.cwiseProduct(vn_)).cwiseQuotient(Bm_);
   wa_prev_ = (wn_ - thd_) / h;
@@ -324,7 +319,7 @@ void ElasticPlant::derivative(const Eigen::VectorXd& q, const Eigen::VectorXd& v
     f_[i] = tau_J + ext_[i] - lv_[i] * v[i] - lc_[i] * std::tanh(v[i] / vc);
     wd[i] = (tau_m_[i] - tau_J - mv_[i] * w[i] - mc_[i] * std::tanh(w[i] / vc)) / B_[i];
   }
-  forwardDynamicsCholesky(robot_, ws_, q, v, f_, a);
+  detail::treeForwardDynamics(robot_, ws_, q, v, f_, a);
 }
 
 void ElasticPlant::rk4(double h) noexcept {

@@ -3,8 +3,6 @@
 
 #include "gtc/errors.hpp"
 
-#include "backward_step.hpp"
-
 #include <pinocchio/multibody/visitor.hpp>
 
 #include <Eigen/Eigenvalues>
@@ -19,6 +17,22 @@ namespace {
 using Eigen::Matrix3d;
 using Eigen::Vector3d;
 using Matrix3x6 = Eigen::Matrix<double, 3, 6>;
+
+// backward step: tau_i = S_i^T f_i, and the parent carries the child's force
+// (data.f holds each body's force in its own frame on entry)
+struct ForceBackwardStep : pinocchio::fusion::JointUnaryVisitorBase<ForceBackwardStep> {
+  using ArgsType = boost::fusion::vector<const pinocchio::Model&, pinocchio::Data&>;
+
+  template <typename JointModel>
+  static void algo(const pinocchio::JointModelBase<JointModel>& jmodel,
+                   pinocchio::JointDataBase<typename JointModel::JointDataDerived>& jdata,
+                   const pinocchio::Model& model, pinocchio::Data& data) {
+    const pinocchio::JointIndex i = jmodel.id();
+    const pinocchio::JointIndex parent = model.parents[i];
+    jmodel.jointVelocitySelector(data.tau) = jdata.S().transpose() * data.f[i];
+    if (parent > 0) data.f[parent] += data.liMi[i].act(data.f[i]);
+  }
+};
 
 Matrix3d skew(const Vector3d& x) noexcept {
   Matrix3d S;
@@ -261,7 +275,7 @@ Status passivityRegressorProducts(const Robot& robot, RegressorWorkspace& ws, co
     data.f[b + 1] = pinocchio::Force(ws.A[b] * theta.segment<10>(10 * b));
     Yt_s.segment<10>(10 * b).noalias() = ws.A[b].transpose() * ws.w[b + 1].toVector();
   }
-  using Backward = detail::ForceBackwardStep;
+  using Backward = ForceBackwardStep;
   Backward::ArgsType args(model, data);
   for (pinocchio::JointIndex i = static_cast<pinocchio::JointIndex>(model.njoints - 1); i > 0; --i)
     Backward::run(model.joints[i], data.joints[i], args);

@@ -205,6 +205,15 @@ void treeMassMatrix(const Robot& robot, Workspace& ws) noexcept {
   for (int k = n - 1; k >= 0; --k) crbaStep(robot, ws, k);
 }
 
+void treeForwardDynamics(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
+                         const VectorIn& tau, VectorOut qdd, const Eigen::VectorXd* extra) noexcept {
+  treeKinematics(robot, ws, q);
+  treeBiasAndMassMatrix(robot, ws, qd, ws.bias);
+  if (extra) ws.H.diagonal() += *extra;
+  qdd = tau - ws.bias;
+  treeSolve(robot, ws, qdd);
+}
+
 // H = L^T D L with L unit lower triangular and the tree's sparsity (L(k, i)
 // is non-zero only for i an ancestor of k), held in the upper triangle,
 // L(k, i) in H(i, k); from the last row,

@@ -1,6 +1,6 @@
 // Internal to the library: recursive dynamics passes written for gtc's trees
 // of 1-DoF joints (gtc::Robot::tree()), used by passivityTorque, massMatrix
-// and forwardDynamicsCholesky (dynamics.cpp). They do Pinocchio's work
+// and forwardDynamicsCholesky (dynamics.cpp) and by the elastic plant. They do Pinocchio's work
 // without its joint-type dispatch: every joint moves about or along its
 // body's z axis, so a joint rotation is a plane rotation and S^T f is one
 // component. About twice as fast as Pinocchio's passes on 7-joint arms
@@ -38,6 +38,13 @@ void treeMassMatrix(const Robot& robot, Workspace& ws) noexcept;
 // sweep: what forward dynamics needs
 void treeBiasAndMassMatrix(const Robot& robot, Workspace& ws, const VectorIn& qd,
                            VectorOut bias) noexcept;
+
+// qdd = (M(q) + diag(extra))^-1 (tau - C(q, qd) qd - g(q)): the kinematics,
+// the bias and M in one sweep, then the solve; extra (nullptr for none) is a
+// diagonal added to M, as the elastic plant's trapezoidal rule needs
+void treeForwardDynamics(const Robot& robot, Workspace& ws, const VectorIn& q, const VectorIn& qd,
+                         const VectorIn& tau, VectorOut qdd,
+                         const Eigen::VectorXd* extra = nullptr) noexcept;
 
 // ws.H = L^T D L in place (Featherstone's LTDL; ws.d_inv = D^-1), then
 // b = H^-1 b

@@ -55,7 +55,8 @@ class Workspace {
   // Pinocchio's Data, without its second-order derivative tensors (freed:
   // 32 nv^3 bytes; an algorithm that needs them needs a Data of its own)
   pinocchio::Data data;
-  // the recursive passes of passivityTorque and forwardDynamicsCholesky
+  // gtc's own recursive passes (passivityTorque, massMatrix,
+  // forwardDynamicsCholesky, the elastic plant)
   std::vector<detail::TreeBody> bodies;         // one per joint
   Eigen::MatrixXd H;                            // (nv, nv) M(q), then its L^T D L
   Eigen::VectorXd d_inv;                        // (nv,) D^-1 of H = L^T D L
