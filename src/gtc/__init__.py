@@ -17,6 +17,7 @@ from .control.trajectory import CosineBlend, Hold, Quintic, Sampled, SumOfCosine
 from .analysis import tuning
 from .control.joint import GTC, ComputedTorque, InertiaScaled, Internals, PDGravity, PDPlus, SlotineLi
 from .control.adaptive import AdaptiveGTC, AdaptiveSlotineLi
+from .hardware import run
 
 try:
     __version__ = version("gtc")
@@ -27,7 +28,7 @@ __all__ = [
     "CartesianCircle", "CartesianLine", "SingularTaskError", "TaskGTC",
     "CosineBlend", "ElasticJoints", "FramePush", "Friction", "Hold", "Measurement", "Payload", "PlantSpec", "Pulse",
     "Quintic", "Ramp", "Result", "Sampled", "Scenario", "SimulationError", "Step", "SumOfCosines",
-    "check_limits", "simulate",
+    "check_limits", "run", "simulate",
     "AdaptiveGTC", "AdaptiveSlotineLi",
     "ComputedTorque", "GTC", "PDGravity", "tuning", "InertiaScaled", "Internals", "ModelError", "MomentumObserver", "PDPlus", "Robot", "SlotineLi", "__version__",
     "NonFiniteResultError", "PhysicalConsistencyWarning"]

@@ -342,6 +342,51 @@ def _replay(args) -> int:
     return 0
 
 
+def _run(args) -> int:
+    from pathlib import Path
+
+    from ._results_dir import check_writable
+    from .hardware import franka
+    from .simulation.scenario_file import load_scenario
+
+    scenario = load_scenario(args.scenario, duration=args.duration)
+    spec = scenario.hardware or franka.FrankaSpec()
+    changes = {k: v for k, v in (("realtime", args.realtime), ("model_check", args.model_check)) if v is not None}
+    if args.recover:
+        changes["recover"] = True
+    if changes:
+        import dataclasses
+
+        spec = dataclasses.replace(spec, **changes)
+    ip = args.robot_ip or spec.robot_ip
+    if ip is None:
+        raise ValueError("--robot-ip: expected the robot's address (or robot_ip in the file's [hardware] table), got none")
+    check_writable(args.out, "--out")  # before anything moves
+    print(f"gtc run: {scenario.name} on the robot at {ip}, {scenario.duration:g} s at 1 kHz "
+          f"({type(scenario.controller).__name__})", flush=True)
+    try:
+        result = franka.run(scenario, robot_ip=ip, hardware=spec, progress=lambda s: print(s, flush=True),
+                            raise_on_failure=False)
+    except franka.RobotRunError as e:
+        print(f"gtc: error: {e}", file=sys.stderr)
+        return 1
+    out = Path(args.out)
+    result.save(out, plot=True)
+    print(result.summary())
+    h = result.hardware
+    lt = h["loop_time"]
+    print(f"  loop (read -> law -> write): p50 {lt['p50_us']:.0f} us, p99 {lt['p99_us']:.0f} us, max {lt['max_us']:.0f} us; "
+          f"success rate >= {h['success_rate_min']:.3f}; lost ticks {h['lost_ticks']}")
+    print(f"  command filter: rate-limited on {h['rate_limited_ticks']} ticks, saturated on {h['saturated_ticks']}"
+          + (f"; BROKEN: {'; '.join(h['filter_check'])}" if h["filter_check"] else ""))
+    print(f"  wrote {out}/ (results.npz, results.csv, metrics.json, hardware.json, hardware.npz"
+          + (", result.png" if result.t.size else "") + ")")
+    if not result.success:
+        print(f"gtc: error: {result.message}", file=sys.stderr)
+        return 130 if result.message.startswith("interrupted") else 1
+    return 0
+
+
 _OUT_HELP = ("created, or replaced whole if gtc wrote it (it lists its files in gtc-manifest.json); "
              "a folder holding any other file is refused, and nothing is deleted")
 
@@ -519,6 +564,18 @@ def main(argv=None) -> int:
     p.add_argument("--log-every", dest="log_every", type=int, metavar="N",
                    help="keep every N-th control tick in the results (and the last one), for long runs")
     p.set_defaults(func=_simulate)
+
+    p = sub.add_parser("run", help="run a scenario file on a Franka FR3 (pylibfranka): a results folder like simulate's")
+    p.add_argument("scenario", help="scenario file (TOML) with an optional [hardware] table")
+    p.add_argument("--robot-ip", dest="robot_ip", help="the robot's address (overrides the file's robot_ip)")
+    p.add_argument("--out", default="out", help="output folder (default: out); " + _OUT_HELP)
+    p.add_argument("--duration", type=float, help="override the file's duration [s]")
+    p.add_argument("--realtime", choices=["auto", "enforce", "ignore"],
+                   help="libfranka's real-time mode (default: the file's, else auto: ignore on loopback only)")
+    p.add_argument("--model-check", dest="model_check", choices=["refuse", "warn", "off"],
+                   help="the start-up model comparison (default: the file's, else refuse)")
+    p.add_argument("--recover", action="store_true", help="automatic_error_recovery() before the motion")
+    p.set_defaults(func=_run)
 
     p = sub.add_parser("replay", help="a self-contained 3D replay (HTML) of a saved result folder")
     p.add_argument("result_dir", metavar="RESULT_DIR", help="a folder written by gtc simulate / Result.save")

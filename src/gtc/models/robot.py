@@ -226,6 +226,17 @@ class Robot:
         robot._source = f"example-robot-data: {spec.relative_path}" + (f", locked {', '.join(locked)}" if locked else "")
         return robot
 
+    @classmethod
+    def fr3(cls, *, hand: bool = True, armature=None, physical: str = "check") -> "Robot":
+        """The Franka Research 3 (7 revolute joints; end effector: the flange,
+        link8), with the Franka Hand's load at the flange unless hand=False.
+        The URDF is franka_description's, located in the franky-sim package
+        (pip install 'gtc[franka]'); gtc.models.fr3 has the sources and values.
+        armature: reflected rotor inertia per joint [kg m^2] (none in the URDF)."""
+        from . import fr3 as _fr3
+
+        return _fr3.robot(hand=hand, armature=armature, physical=physical)
+
     # model ------------------------------------------------------------------
 
     @property

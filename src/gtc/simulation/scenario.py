@@ -84,6 +84,9 @@ class Scenario:
     # keep every N-th control tick in the log (and the last one, or the one a
     # failure stopped at); the run itself steps every tick. See Result.metrics.
     log_every: int = 1
+    # how to run it on a robot (gtc.hardware.FrankaSpec, a scenario file's [hardware] table);
+    # simulate ignores it
+    hardware: Any = None
 
     def __post_init__(self):
         if not isinstance(self.robot, Robot):
@@ -116,6 +119,11 @@ class Scenario:
                 _checks.finite(name, _checks.vector(name, getattr(self, name), self.robot.nv))
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or not 0 <= int(self.seed) < 2**64:
             raise ValueError(f"seed: expected a whole number in [0, 2**64), got {self.seed!r}")
+        if self.hardware is not None:
+            from ..hardware.spec import FrankaSpec
+
+            if not isinstance(self.hardware, FrankaSpec):
+                raise ValueError(f"hardware: expected a gtc.hardware.FrankaSpec, got {type(self.hardware).__name__}")
 
 
 @dataclass(frozen=True)
@@ -161,6 +169,17 @@ class Result:
     theta_d: Optional[np.ndarray] = None  # [rad/s]
     tau_J: Optional[np.ndarray] = None  # joint torque K_J (theta - q) + D_J (theta_d - qd) [Nm]
     tau_m: Optional[np.ndarray] = None  # motor torque, mean over the tick's period [Nm]
+    # a robot run (gtc.hardware): tau_J above is the measured joint torque; the command sent
+    # (without gravity), the robot's record of the last command, the loop's own time per tick
+    # (read -> write) and the robot's command success rate; None for a simulation
+    tau_d: Optional[np.ndarray] = None  # [Nm]
+    tau_J_d: Optional[np.ndarray] = None  # [Nm]
+    loop_time: Optional[np.ndarray] = None  # [s], (T,)
+    success_rate: Optional[np.ndarray] = None  # (T,)
+    # a robot run: what ran and how (model check, filter counts, timing), saved as hardware.json,
+    # and every tick of every phase (move, track, ramp-down), saved as hardware.npz
+    hardware: Optional[dict] = None
+    hardware_log: Optional[dict] = None
 
     UNITS = {
         "t": "s", "q": "rad", "qd": "rad/s", "q_meas": "rad", "qd_meas": "rad/s", "q_des": "rad",
@@ -172,16 +191,16 @@ class Result:
     TASK_ARRAYS = ("x", "xd", "x_des", "xd_des", "x_err")
     ELASTIC_ARRAYS = ("theta", "theta_d", "tau_J", "tau_m")
     ELASTIC_UNITS = {"theta": "rad", "theta_d": "rad/s", "tau_J": "Nm", "tau_m": "Nm"}
+    ROBOT_ARRAYS = ("tau_J", "tau_d", "tau_J_d", "loop_time", "success_rate")
+    ROBOT_UNITS = {"tau_J": "Nm", "tau_d": "Nm", "tau_J_d": "Nm", "loop_time": "s", "success_rate": ""}
+    # every optional array, each present when not None
+    OPTIONAL_ARRAYS = TASK_ARRAYS + ("pi_hat",) + ELASTIC_ARRAYS + ROBOT_ARRAYS[1:]
 
     def arrays(self) -> dict:
-        """Every logged array by name, the task-space and elastic ones included when present."""
+        """Every logged array by name, the optional ones (task space, adaptive,
+        elastic, robot) included when present."""
         out = {k: getattr(self, k) for k in self.ARRAYS}
-        if self.x is not None:
-            out.update({k: getattr(self, k) for k in self.TASK_ARRAYS})
-        if self.pi_hat is not None:
-            out["pi_hat"] = self.pi_hat
-        if self.theta is not None:
-            out.update({k: getattr(self, k) for k in self.ELASTIC_ARRAYS})
+        out.update({k: getattr(self, k) for k in self.OPTIONAL_ARRAYS if getattr(self, k) is not None})
         return out
 
     @property
@@ -269,7 +288,8 @@ class Result:
     def _columns(self) -> dict:
         """Flat columns name -> (T,), in the order of to_pandas (also the CSV's)."""
         cols = {"t": self.t}
-        per_joint = {k: v for k, v in self.arrays().items() if k not in ("t", "V", "pi_hat") and k not in self.TASK_ARRAYS}
+        per_joint = {k: v for k, v in self.arrays().items()
+                     if k not in ("t", "V", "pi_hat", "loop_time", "success_rate") and k not in self.TASK_ARRAYS}
         if self.x is None:  # the task-space runs have x_err instead (q_des is not defined)
             per_joint.update(q_err=self.q_err, qd_err=self.qd_err)
         for name, arr in per_joint.items():
@@ -282,6 +302,9 @@ class Result:
         if self.pi_hat is not None:
             for j, label in enumerate(self.parameter_names):
                 cols[f"pi_hat[{label}]"] = self.pi_hat[:, j]
+        for name in ("loop_time", "success_rate"):
+            if getattr(self, name) is not None:
+                cols[name] = getattr(self, name)
         cols["V"] = self.V
         return cols
 
@@ -314,10 +337,15 @@ class Result:
             cols = self._columns()
             np.savetxt(directory / "results.csv", np.column_stack(list(cols.values())), delimiter=",",
                        header=",".join(cols), comments="")
-        units = dict(self.UNITS, **(self.ELASTIC_UNITS if self.theta is not None else {}))
+        units = dict(self.UNITS, **(self.ELASTIC_UNITS if self.theta is not None else {}),
+                     **(self.ROBOT_UNITS if self.tau_d is not None else {}))
         meta = dict(self.metrics, name=self.name, message=self.message, joint_names=list(self.joint_names), units=units)
         (directory / "metrics.json").write_text(json.dumps(meta, indent=2))
         save_replay_info(self.replay_info, directory)
+        if self.hardware is not None:
+            (directory / "hardware.json").write_text(json.dumps(self.hardware, indent=2))
+        if self.hardware_log is not None:
+            np.savez(directory / "hardware.npz", **self.hardware_log)
         if plot and self.t.size:
             self.plot(directory / "result.png")
         if replay is not None and self.t.size:
@@ -371,7 +399,8 @@ class Result:
             replay_info=load_replay_info(directory),
             pi_hat=data.get("pi_hat"),
             parameter_names=tuple(str(x) for x in data["parameter_names"]) if "parameter_names" in data else None,
-            **{k: data.get(k) for k in cls.ELASTIC_ARRAYS},
+            **{k: data.get(k) for k in cls.ELASTIC_ARRAYS + cls.ROBOT_ARRAYS[1:]},
+            **_load_hardware(Path(directory)),
         )
 
     def replay(self, path, **options):
@@ -873,6 +902,23 @@ def save_replay_info(info: Optional[dict], directory) -> None:
     (directory / "robot.urdf").write_text(info["robot"]["urdf"])
     rest = dict(info, robot={k: v for k, v in info["robot"].items() if k != "urdf"})
     (directory / "replay.json").write_text(json.dumps(rest, indent=2))
+
+
+def _load_hardware(directory: Path) -> dict:
+    """hardware.json and hardware.npz of a robot run (None each if absent)."""
+    out = {"hardware": None, "hardware_log": None}
+    if (directory / "hardware.json").is_file():
+        try:
+            out["hardware"] = json.loads((directory / "hardware.json").read_text())
+        except ValueError as e:
+            raise ValueError(f"directory: '{directory / 'hardware.json'}' is not valid JSON: {e}") from None
+    if (directory / "hardware.npz").is_file():
+        try:
+            with np.load(directory / "hardware.npz", allow_pickle=False) as z:
+                out["hardware_log"] = {k: z[k] for k in z.files}
+        except (OSError, ValueError, EOFError) as e:
+            raise ValueError(f"directory: '{directory / 'hardware.npz'}' is not a readable gtc robot log: {e}") from None
+    return out
 
 
 def load_replay_info(directory) -> Optional[dict]:

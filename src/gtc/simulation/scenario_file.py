@@ -65,6 +65,12 @@
     substeps = 0              # per torque-loop period; 0: automatic
     max_step_omega = 1.0
 
+    [hardware]                # gtc run only (gtc.hardware.FrankaSpec); gtc simulate ignores it
+    robot_ip = "172.16.0.2"   # --robot-ip overrides it
+    max_torque_rate = 990.0   # [Nm/s]; realtime, torque_limits, max_start_distance, start_speed,
+                              # ramp_down, recover, model_check, gravity_tolerance, mass_tolerance,
+                              # collision_torque, collision_force: see the scenario-file reference
+
     [[disturbances]]          # type = "step" | "ramp" | "pulse" | "push"
     type = "step"
     joint = "a2"
@@ -99,6 +105,8 @@ from . import plant
 from ..control import trajectory
 from ..models.robot import Robot
 from ..models import examples
+from ..hardware import spec as hw_spec
+from ..hardware.spec import FrankaSpec
 from .scenario import Scenario
 
 
@@ -106,7 +114,7 @@ class ScenarioFileError(ValueError):
     """A scenario file that cannot be read: the message names the key."""
 
 
-BUILTIN_ROBOTS = ("lwr4plus",) + examples.NAMES
+BUILTIN_ROBOTS = ("lwr4plus", "fr3", "fr3_arm") + examples.NAMES
 CONTROLLERS = ("gtc", "pd_plus", "slotine_li", "computed_torque", "pd_gravity", "task_gtc", "adaptive_gtc", "adaptive_slotine_li")
 TRAJECTORIES = ("sum_of_cosines", "cosine_blend", "quintic", "hold", "cartesian_line", "cartesian_circle")
 DISTURBANCES = ("step", "ramp", "pulse", "push")
@@ -189,6 +197,8 @@ KEYS = (
     Key("", "trajectory", "table", REQUIRED, "", "the desired motion", table="trajectory"),
     Key("", "plant", "table", None, "", "the simulated arm; not set: the controller's own model, measured exactly",
         table="plant"),
+    Key("", "hardware", "table", None, "", "how `gtc run` drives a robot (the Franka FR3); gtc simulate ignores it",
+        table="hardware"),
     Key("", "disturbances", "tables", [], "", "external torques and pushes, one [[disturbances]] table each",
         table="disturbances"),
     # [robot] and [plant] robot
@@ -333,6 +343,33 @@ KEYS = (
         "0: exact"),
     Key("elastic", "substeps", "whole number", Derived("the base's"), "", "per torque-loop period, >= 0; 0: automatic"),
     Key("elastic", "stiffness_scale", "number", 1.0, "", "K_J times this", positive=True),
+    # [hardware]: gtc.hardware.FrankaSpec
+    Key("hardware", "robot_ip", "string", None, "", "the robot's address; the command line's --robot-ip overrides it"),
+    Key("hardware", "realtime", "string", _library_default(FrankaSpec, "realtime"), "", "libfranka's real-time mode: "
+        "auto = ignore on a loopback address (a simulator), enforce elsewhere", choices=hw_spec.REALTIME),
+    Key("hardware", "max_torque_rate", "number", _library_default(FrankaSpec, "max_torque_rate"), "Nm/s",
+        "the largest |d tau_d/dt| sent, at most 1000 (FCI's limit)", positive=True),
+    Key("hardware", "torque_limits", "list", _library_default(FrankaSpec, "torque_limits"), "Nm",
+        "the largest |tau_d| per joint, at most FCI's (87 x 4, 12 x 3)", shape="7"),
+    Key("hardware", "max_start_distance", "number", _library_default(FrankaSpec, "max_start_distance"), "rad",
+        "a robot farther than this from the trajectory's start (on any joint) is refused", positive=True),
+    Key("hardware", "start_speed", "number", _library_default(FrankaSpec, "start_speed"), "rad/s",
+        "peak joint speed of the move to the trajectory's start", positive=True),
+    Key("hardware", "ramp_down", "number", _library_default(FrankaSpec, "ramp_down"), "s",
+        "the damped fade of the command to zero before motion_finished", positive=True),
+    Key("hardware", "recover", "boolean", _library_default(FrankaSpec, "recover"), "",
+        "run automatic_error_recovery() before the motion"),
+    Key("hardware", "model_check", "string", _library_default(FrankaSpec, "model_check"), "",
+        "the start-up comparison of the model with the robot: refuse above the tolerances, warn, or off",
+        choices=hw_spec.MODEL_CHECKS),
+    Key("hardware", "gravity_tolerance", "number", _library_default(FrankaSpec, "gravity_tolerance"), "Nm",
+        "largest |g(q) - tau_J at rest| on any joint", positive=True),
+    Key("hardware", "mass_tolerance", "number", _library_default(FrankaSpec, "mass_tolerance"), "",
+        "largest ||M - M_robot||_F / ||M_robot||_F (also for C qd), armature excluded", positive=True),
+    Key("hardware", "collision_torque", "list", None, "Nm", "set_collision_behavior's joint torque thresholds "
+        "(with collision_force); not set: the robot's own", shape="7"),
+    Key("hardware", "collision_force", "list", None, "N, Nm", "set_collision_behavior's Cartesian thresholds "
+        "(with collision_torque)", shape="6"),
     # [[disturbances]]
     Key("disturbances", "type", "string", REQUIRED, "", "joint torque profile, or a force at a frame (push)",
         choices=DISTURBANCES),
@@ -366,6 +403,7 @@ SECTIONS = {
     "measurement": "[plant] measurement = { ... }",
     "elastic": "[plant.elastic]",
     "disturbances": "[[disturbances]]",
+    "hardware": "[hardware]",
 }
 
 
@@ -506,7 +544,8 @@ class _Table:
 
 def resolve_robot(name, *, inertia=None, locked_joints=(), ee_frame=None, armature=None, physical=None) -> Robot:
     """The one place a robot is found by name: a built-in name ('lwr4plus' or an
-    example-robot-data arm, BUILTIN_ROBOTS) or a URDF file path. locked_joints and
+    example-robot-data arm, 'fr3' (the Franka FR3 with its hand), 'fr3_arm' (without);
+    BUILTIN_ROBOTS) or a URDF file path. locked_joints and
     ee_frame apply to built-in names too (locked in addition to a built-in's own,
     e.g. the Panda's fingers); inertia ("identified" | "cad") to lwr4plus only;
     physical ("check" | "warn" | "ignore", gtc.Robot.from_urdf) defaults to each
@@ -519,6 +558,11 @@ def resolve_robot(name, *, inertia=None, locked_joints=(), ee_frame=None, armatu
         return Robot.lwr4plus("identified" if inertia is None else inertia, armature=armature, physical=physical,
                               locked_joints=locked, ee_frame=ee_frame)
     physical = "check" if physical is None else physical
+    if name in ("fr3", "fr3_arm"):  # with / without the Franka Hand at the flange
+        if locked or ee_frame is not None:
+            raise ValueError(f"robot: {name!r} has no joints to lock and its end effector is the flange (link8); "
+                             f"got locked_joints = {locked!r}, ee_frame = {ee_frame!r}")
+        return Robot.fr3(hand=name == "fr3", armature=armature, physical=physical)
     if name in examples.NAMES:
         return Robot.example(name, armature=armature, locked_joints=locked, ee_frame=ee_frame, physical=physical)
     # not a built-in name: a path; a bare word that is no file is most likely a mistyped name
@@ -761,6 +805,18 @@ def _disturbance(t: _Table, robot: Robot):
     return d
 
 
+def _hardware(t: _Table) -> FrankaSpec:
+    kw = {k: t.get(k) for k in FrankaSpec.__dataclass_fields__ if t.has(k)}
+    t.done()
+    for k in ("torque_limits", "collision_torque", "collision_force"):
+        if kw.get(k) is not None:
+            kw[k] = tuple(float(x) for x in kw[k])
+    try:
+        return FrankaSpec(**kw)
+    except ValueError as e:
+        raise ScenarioFileError(f"hardware.{e}") from None
+
+
 def load_scenario(path, *, duration=None) -> Scenario:
     """Read a scenario file; `duration` [s] overrides the file's (e.g. for a short check)."""
     path = Path(path)
@@ -790,6 +846,7 @@ def load_scenario(path, *, duration=None) -> Scenario:
         if not isinstance(dist, list):
             raise ScenarioFileError(f"disturbances: expected an array of tables ([[disturbances]]), got {dist!r}")
         dist = [_disturbance(_Table(f"disturbances[{i}]", d, "disturbances"), robot) for i, d in enumerate(dist)]
+        hardware = _hardware(top.get("hardware")) if top.has("hardware") else None
     except ScenarioFileError:
         raise
     except ValueError as e:  # a library check: prefix the file
@@ -799,7 +856,7 @@ def load_scenario(path, *, duration=None) -> Scenario:
         return Scenario(
             robot=robot, controller=ctrl, trajectory=traj, duration=file_duration if duration is None else float(duration),
             plant=plant_spec, disturbances=tuple(dist), dt=dt, seed=seed, observer_gain=observer_gain,
-            max_error=max_error, name=name, q0=q0,
+            max_error=max_error, name=name, q0=q0, hardware=hardware,
         )
     except ValueError as e:  # e.g. seed out of range: the key is the scenario's own
         raise ScenarioFileError(f"{path}: {e}") from None
