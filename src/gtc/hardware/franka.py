@@ -402,6 +402,7 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
     finished = False
     t_wall = time.perf_counter()
     ctl = None
+    move_mode = plf.RobotMode.Move
     with _Interrupt() as interrupt:
         try:
             ctl = arm.start_torque_control()
@@ -415,7 +416,7 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
                 q = np.asarray(state.q, dtype=float)
                 qd = np.asarray(state.dq, dtype=float)
                 tau_J_d = np.asarray(state.tau_J_d, dtype=float)
-                if rows > 0 and str(state.robot_mode).split(".")[-1] != "Move":
+                if rows > 0 and state.robot_mode != move_mode:
                     failure = f"the robot left Move mode ({state.robot_mode}; errors: {state.current_errors or state.last_motion_errors})"
                     break
                 # phase transitions by the robot's clock
