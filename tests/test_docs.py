@@ -52,8 +52,12 @@ def commands(code: str) -> list[str]:
     return [line[2:].strip() for line in code.splitlines() if line.startswith("$ ")]
 
 
-def run_command(cmd: str, cwd: Path) -> None:
+def run_command(cmd: str, cwd: Path, robots: dict = None) -> None:
+    """A gtc command of a page; `robots` maps a page's robot addresses (franky-sim's
+    --hostname) to the simulators this test started for them."""
     argv = shlex.split(cmd)
+    for page_address, sim in (robots or {}).items():
+        argv = [a.replace(page_address, sim.address) for a in argv]
     assert argv[0] == "gtc", f"{cmd}: only gtc commands run in the docs"
     res = subprocess.run([sys.executable, "-m", "gtc", *argv[1:]], cwd=cwd, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, f"{cmd}\n{res.stdout[-2000:]}\n{res.stderr[-3000:]}"
@@ -88,13 +92,34 @@ def test_page_code_runs_as_written(page, workdir):
     import matplotlib.pyplot as plt
 
     namespace = {"__name__": "__docs__"}
-    for kind, code, line in code_blocks(page.read_text()):
-        if kind == "console":
-            for cmd in commands(code):
-                run_command(cmd, workdir)
-        else:
-            exec(compile(code, f"{page}:{line}", "exec"), namespace)
-            plt.close("all")
+    robots = {}  # a page's `franky-sim --hostname ADDRESS &`: a simulator of our own, ADDRESS mapped to it
+    try:
+        for kind, code, line in code_blocks(page.read_text()):
+            if kind == "console":
+                for cmd in commands(code):
+                    if cmd.startswith("franky-sim"):
+                        address, sim = start_franky_sim(cmd, workdir)
+                        robots[address] = sim
+                        continue
+                    run_command(cmd, workdir, robots)
+            else:
+                exec(compile(code, f"{page}:{line}", "exec"), namespace)
+                plt.close("all")
+    finally:
+        for sim in robots.values():
+            sim.stop()
+
+
+def start_franky_sim(cmd: str, workdir: Path):
+    """`franky-sim -s mujoco --hostname ADDRESS &` of a page: the simulator runs on a free
+    loopback address of this test's own (tests/franky.py); returns (ADDRESS, the
+    simulator), so that the page's later commands are pointed at it."""
+    pytest.importorskip("franky_sim", reason="franky-sim (gtc[franka]) is not installed")
+    from franky import FrankySim
+
+    argv = shlex.split(cmd.rstrip("&"))
+    assert argv[:3] == ["franky-sim", "-s", "mujoco"] and argv[3] == "--hostname", f"{cmd}: unexpected franky-sim line"
+    return argv[4], FrankySim(workdir)
 
 
 # the README's command lines (its python blocks run in tests/test_cli_and_docs.py)
@@ -200,6 +225,6 @@ def test_generated_references():
     text = "\n".join(gtc_docs.scenario_keys_rst())
     for key in sf.KEYS:
         assert f"``{key.name}``" in text
-    assert gtc_docs.cli_commands() == ["info", "gains", "reproduce", "sweep", "simulate", "replay"]
+    assert gtc_docs.cli_commands() == ["info", "gains", "reproduce", "sweep", "simulate", "run", "compare", "replay"]
     assert "--K-eff" in gtc_docs.cli_help(["gains"])
     assert "tau = M(q) qdd_ref" in gtc_docs.header_comment(ROOT / "cpp" / "include" / "gtc" / "controller.hpp")

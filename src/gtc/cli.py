@@ -387,6 +387,27 @@ def _run(args) -> int:
     return 0
 
 
+def _compare(args) -> int:
+    from pathlib import Path
+
+    from ._results_dir import check_writable
+    from .simulation.scenario import Result
+    from .viz.compare import comparison_text, compare_results, write_comparison
+
+    if len(args.result_dirs) < 2:
+        raise ValueError(f"RESULT_DIR: expected at least two result folders to compare, got {len(args.result_dirs)}")
+    labels = args.labels.split(",") if args.labels else [Path(d).name for d in args.result_dirs]
+    if len(labels) != len(args.result_dirs) or len(set(labels)) != len(labels):
+        raise ValueError(f"--labels: expected {len(args.result_dirs)} distinct comma-separated labels, got {args.labels!r}")
+    check_writable(args.out, "--out")
+    results = {label: Result.load(d) for label, d in zip(labels, args.result_dirs)}
+    numbers = compare_results(results)
+    write_comparison(results, args.out, title=args.title, notes=args.note or ())
+    print(comparison_text(numbers))
+    print(f"  wrote {Path(args.out)}/compare.html, compare.png, compare.json")
+    return 0
+
+
 _OUT_HELP = ("created, or replaced whole if gtc wrote it (it lists its files in gtc-manifest.json); "
              "a folder holding any other file is refused, and nothing is deleted")
 
@@ -576,6 +597,14 @@ def main(argv=None) -> int:
                    help="the start-up model comparison (default: the file's, else refuse)")
     p.add_argument("--recover", action="store_true", help="automatic_error_recovery() before the motion")
     p.set_defaults(func=_run)
+
+    p = sub.add_parser("compare", help="result folders side by side (prediction against measurement): a page and numbers")
+    p.add_argument("result_dirs", nargs="+", metavar="RESULT_DIR", help="folders of gtc simulate / gtc run (two or more)")
+    p.add_argument("--out", default="compare", help="output folder (default: compare); " + _OUT_HELP)
+    p.add_argument("--labels", help="comma-separated labels, one per folder (default: the folder names)")
+    p.add_argument("--title", help="the page's title")
+    p.add_argument("--note", action="append", help="a reason for a difference, shown on the page (repeatable)")
+    p.set_defaults(func=_compare)
 
     p = sub.add_parser("replay", help="a self-contained 3D replay (HTML) of a saved result folder")
     p.add_argument("result_dir", metavar="RESULT_DIR", help="a folder written by gtc simulate / Result.save")

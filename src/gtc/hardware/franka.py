@@ -56,6 +56,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from ..control.adaptive import AdaptiveGTC
 from ..control.joint import GTC
 from ..control.task import TaskGTC
 from ..simulation.disturbances import FramePush, joint_torque_table
@@ -387,6 +388,9 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
 
         observer = MomentumObserver(robot, gain=sc.observer_gain, dt=DT)
     ctrl = sc.controller
+    adaptive = isinstance(ctrl, AdaptiveGTC)
+    if adaptive:  # the estimate used at each tick, as simulate logs it
+        L["pi_hat"] = np.zeros((N, len(ctrl.parameters)))
     internals = isinstance(ctrl, GTC) and sc.log_lyapunov
     torque = ctrl.torque if hasattr(ctrl, "torque") else (lambda q, qd, a, b, c: ctrl(0.0, q, qd, a, b, c))
     if hasattr(ctrl, "reset"):
@@ -416,6 +420,7 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
                 q = np.asarray(state.q, dtype=float)
                 qd = np.asarray(state.dq, dtype=float)
                 tau_J_d = np.asarray(state.tau_J_d, dtype=float)
+                tau_J = np.asarray(state.tau_J, dtype=float)
                 if rows > 0 and state.robot_mode != move_mode:
                     failure = f"the robot left Move mode ({state.robot_mode}; errors: {state.current_errors or state.last_motion_errors})"
                     break
@@ -438,6 +443,8 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
                 else:
                     r = (hold, zero, zero)
                 # the law, without gravity (the robot adds its own)
+                if adaptive:
+                    L["pi_hat"][rows] = ctrl.parameters
                 tau = None
                 if not fallback:
                     try:
@@ -470,7 +477,7 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
                     failure = failure or f"the law gave a non-finite torque at t = {i * DT:.3f} s of the {PHASES[phase]} phase (not sent)"
                     fallback, phase, start_k, hold = True, 2, k, q.copy()
                 if observer is not None and phase == 1:
-                    L["tau_ext_hat"][rows] = observer.update(q, qd, state.tau_J)
+                    L["tau_ext_hat"][rows] = observer.update(q, qd, tau_J)
                 else:
                     L["tau_ext_hat"][rows] = np.nan
                 t1 = time.perf_counter()
@@ -481,7 +488,7 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
                 t2 = time.perf_counter()
                 # the log row of this tick
                 for name, v in (("q", q), ("qd", qd), ("q_des", r[0]), ("qd_des", r[1]), ("qdd_des", r[2]),
-                                ("tau_d", tau_d), ("tau_J", state.tau_J), ("tau_J_d", tau_J_d)):
+                                ("tau_d", tau_d), ("tau_J", tau_J), ("tau_J_d", tau_J_d)):
                     L[name][rows] = v
                 L["tau_ext"][rows] = tau_virtual[i] if phase == 1 else 0.0
                 L["tick"][rows], L["phase"][rows] = k, phase
@@ -548,6 +555,7 @@ def _robot_result(sc, L, rows, failure, finished, flt, report, spec, ip, realtim
         saturated_ticks=int(L["saturated"].sum()), saturated_ticks_per_joint=np.asarray(flt.saturated), name=sc.name, replay_info=_replay_info(sc, sc.robot, q0),
         tau_J=tr["tau_J"], tau_d=tr["tau_d"], tau_J_d=tr["tau_J_d"], loop_time=tr["loop_time"],
         success_rate=tr["success_rate"], hardware=hardware,
+        pi_hat=tr.get("pi_hat"), parameter_names=tuple(sc.controller.parameter_names) if "pi_hat" in tr else None,
         hardware_log={k: L[k] for k in ("tick", "phase", "q", "qd", "q_des", "qd_des", "tau_cmd", "tau_d", "tau_J",
                                         "tau_J_d", "loop_time", "law_time", "wait_time", "success_rate",
                                         "rate_limited", "saturated")},
