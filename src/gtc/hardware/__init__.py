@@ -12,12 +12,12 @@ from .command import FCI_MAX_TORQUE_RATE, CommandFilter
 from .spec import FrankaSpec
 
 
-def run(scenario, *, robot_ip=None, hardware=None, progress=None, raise_on_failure=True):
+def run(scenario, *, robot_ip=None, hardware=None, progress=None, raise_on_failure=True, client=None):
     """gtc.hardware.franka.run: the scenario on a Franka FR3 (see its docstring)."""
     from . import franka
 
     return franka.run(scenario, robot_ip=robot_ip, hardware=hardware, progress=progress,
-                      raise_on_failure=raise_on_failure)
+                      raise_on_failure=raise_on_failure, client=client)
 
 
 def __getattr__(name):

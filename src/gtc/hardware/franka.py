@@ -298,7 +298,7 @@ def _percentiles(x: np.ndarray) -> dict:
 
 
 def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optional[FrankaSpec] = None,
-        progress: Optional[Callable[[str], None]] = None, raise_on_failure: bool = True) -> Result:
+        progress: Optional[Callable[[str], None]] = None, raise_on_failure: bool = True, client=None) -> Result:
     """Run `scenario` on a Franka FR3 at `robot_ip` (module docstring); returns its Result.
 
     hardware: how (FrankaSpec); default the scenario's own [hardware] table, else
@@ -306,7 +306,9 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
     messages (the model check, the plan). A run that stops before the end raises
     RobotRunError with the partial Result (`.result`), unless raise_on_failure=False;
     one that cannot start (bad input, no connection, the model check) raises
-    RobotRunError or ValueError before anything moves."""
+    RobotRunError or ValueError before anything moves. client: the robot's
+    client module (default: pylibfranka; gtc.hardware.standin.client(...) is a
+    robot that holds still, for a dry run or to measure the loop's own cost)."""
     sc = scenario
     spec = hardware if hardware is not None else (getattr(sc, "hardware", None) or FrankaSpec())
     if not isinstance(spec, FrankaSpec):
@@ -330,7 +332,7 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
     flt = CommandFilter(spec.torque_limits, spec.max_torque_rate, DT)
     D = _damping(sc.controller, n)
 
-    plf = _client()
+    plf = _client() if client is None else client
     arm, realtime = _connect(plf, ip, spec)
     if spec.recover:
         try:
