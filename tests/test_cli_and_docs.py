@@ -140,7 +140,7 @@ def test_lock_and_ee_frame_apply_to_built_in_names(capsys):
 def test_an_unknown_robot_name_lists_the_built_in_ones(tmp_path, capsys):
     from gtc.models import examples
 
-    names = ", ".join(repr(n) for n in ("lwr4plus",) + examples.NAMES)
+    names = ", ".join(repr(n) for n in ("lwr4plus", "fr3", "fr3_arm") + examples.NAMES)
     for argv in (["gains", "--robot", "nosuch", "--K", "1", "--Omega", "1", "--H", "1"], ["info", "nosuch"]):
         assert gtc.cli.main(argv) == 2
         assert capsys.readouterr().err.strip() == f"gtc: error: robot: expected a built-in name ({names}) or a URDF file path, got 'nosuch'"

@@ -110,3 +110,30 @@ def test_the_loop_benchmark_reads_through_run_py():
     loop, share = rows
     assert loop["robot"] == "fr3" and loop["rounds"] == 8 and loop["a"]["median"] > loop["b"]["median"] > 0
     assert share["pair"]["contains"] and 0 < share["ratio"]["median"] < 1
+
+
+class Broken:
+    """A controller whose `after`-th call raises an error no law should raise."""
+
+    def __init__(self, inner, after):
+        self.inner, self.after, self.calls = inner, after, 0
+
+    def torque(self, q, qd, q_des, qd_des, qdd_des):
+        self.calls += 1
+        if self.calls > self.after:
+            raise KeyError("a bug in a user's controller")
+        return self.inner.torque(q, qd, q_des, qd_des, qdd_des)
+
+
+def test_any_error_in_the_law_ends_with_the_ramp_down(sc):
+    """Not only ValueError: whatever the law raises, the robot gets the damped
+    ramp-down and motion_finished, never a silent stop of the command stream."""
+    ctrl = Broken(sc.controller, after=800)
+    client, calls = standin.client(sc.robot, sc.trajectory.q0)
+    with pytest.warns(RealtimeWarning):
+        res = gtc.run(dataclasses.replace(sc, controller=ctrl), robot_ip="127.0.0.2", raise_on_failure=False,
+                      client=client)
+    assert "controller error" in res.message and "KeyError" in res.message and "ramp-down" in res.message
+    assert ctrl.calls == 801 and calls["written"][-1][1] is True
+    ramp = res.hardware_log["phase"] == 2
+    assert ramp.sum() == int(np.ceil(sc.hardware.ramp_down / 1e-3)) + 1

@@ -447,7 +447,8 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
                 # the law, without gravity (the robot adds its own)
                 if adaptive:
                     L["pi_hat"][rows] = ctrl.parameters
-                tau = None
+                # the law and the observer; any error in them ends the run with the
+                # damped ramp-down, on the damping alone (the law is not called again)
                 if not fallback:
                     try:
                         if internals and phase == 1:
@@ -456,16 +457,17 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
                         else:
                             tau = np.asarray(torque(q, qd, *r), dtype=float)
                             L["s"][rows], L["V"][rows] = np.nan, np.nan
-                    except (ValueError, RuntimeError, ArithmeticError) as e:
-                        failure = failure or f"controller error at t = {i * DT:.3f} s of the {PHASES[phase]} phase: {e}"
+                        L["tau_cmd"][rows] = tau
+                        np.subtract(tau, robot.gravity(q), out=raw)
+                        L["tau_ext_hat"][rows] = observer.update(q, qd, tau_J) if observer is not None and phase == 1 else np.nan
+                    except Exception as e:
+                        failure = failure or f"controller error at t = {i * DT:.3f} s of the {PHASES[phase]} phase: {type(e).__name__}: {e}"
                         fallback, phase, start_k, hold = True, 2, k, q.copy()
                         i, last = 0, False
                 if fallback:
                     np.multiply(-D, qd, out=raw)
-                    L["tau_cmd"][rows] = np.nan
+                    L["tau_cmd"][rows] = L["tau_ext_hat"][rows] = np.nan
                 else:
-                    L["tau_cmd"][rows] = tau
-                    np.subtract(tau, robot.gravity(q), out=raw)
                     if phase == 1:
                         raw += tau_virtual[i]
                     if phase == 2:  # the damped fade: w = 1 -> 0 over the ramp
@@ -478,10 +480,6 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
                 if not finite and not fallback:
                     failure = failure or f"the law gave a non-finite torque at t = {i * DT:.3f} s of the {PHASES[phase]} phase (not sent)"
                     fallback, phase, start_k, hold = True, 2, k, q.copy()
-                if observer is not None and phase == 1:
-                    L["tau_ext_hat"][rows] = observer.update(q, qd, tau_J)
-                else:
-                    L["tau_ext_hat"][rows] = np.nan
                 t1 = time.perf_counter()
                 cmd = plf.Torques(tau_d.tolist())
                 if last:
