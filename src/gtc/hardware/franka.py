@@ -553,7 +553,7 @@ def _robot_result(sc, L, rows, failure, finished, flt, report, spec, ip, realtim
         tau_cmd=tr["tau_cmd"], tau_applied=tr["tau_J"].copy(), tau_ext=tr["tau_ext"], tau_ext_hat=tr["tau_ext_hat"],
         s=tr["s"], V=tr["V"], joint_names=tuple(sc.robot.joint_names), success=failure == "", message=msg,
         saturated_ticks=int(L["saturated"].sum()), saturated_ticks_per_joint=np.asarray(flt.saturated), name=sc.name, replay_info=_replay_info(sc, sc.robot, q0),
-        tau_J=tr["tau_J"], tau_d=tr["tau_d"], tau_J_d=tr["tau_J_d"], loop_time=tr["loop_time"],
+        tau_d=tr["tau_d"], tau_J_d=tr["tau_J_d"], loop_time=tr["loop_time"],
         success_rate=tr["success_rate"], hardware=hardware,
         pi_hat=tr.get("pi_hat"), parameter_names=tuple(sc.controller.parameter_names) if "pi_hat" in tr else None,
         hardware_log={k: L[k] for k in ("tick", "phase", "q", "qd", "q_des", "qd_des", "tau_cmd", "tau_d", "tau_J",

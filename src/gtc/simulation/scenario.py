@@ -169,9 +169,9 @@ class Result:
     theta_d: Optional[np.ndarray] = None  # [rad/s]
     tau_J: Optional[np.ndarray] = None  # joint torque K_J (theta - q) + D_J (theta_d - qd) [Nm]
     tau_m: Optional[np.ndarray] = None  # motor torque, mean over the tick's period [Nm]
-    # a robot run (gtc.hardware): tau_J above is the measured joint torque; the command sent
-    # (without gravity), the robot's record of the last command, the loop's own time per tick
-    # (read -> write) and the robot's command success rate; None for a simulation
+    # a robot run (gtc.hardware; tau_applied is then the measured joint torque tau_J): the
+    # command sent (without gravity), the robot's record of the last command, the loop's own
+    # time per tick (read -> write) and the robot's command success rate; None for a simulation
     tau_d: Optional[np.ndarray] = None  # [Nm]
     tau_J_d: Optional[np.ndarray] = None  # [Nm]
     loop_time: Optional[np.ndarray] = None  # [s], (T,)
@@ -191,10 +191,10 @@ class Result:
     TASK_ARRAYS = ("x", "xd", "x_des", "xd_des", "x_err")
     ELASTIC_ARRAYS = ("theta", "theta_d", "tau_J", "tau_m")
     ELASTIC_UNITS = {"theta": "rad", "theta_d": "rad/s", "tau_J": "Nm", "tau_m": "Nm"}
-    ROBOT_ARRAYS = ("tau_J", "tau_d", "tau_J_d", "loop_time", "success_rate")
-    ROBOT_UNITS = {"tau_J": "Nm", "tau_d": "Nm", "tau_J_d": "Nm", "loop_time": "s", "success_rate": ""}
+    ROBOT_ARRAYS = ("tau_d", "tau_J_d", "loop_time", "success_rate")
+    ROBOT_UNITS = {"tau_d": "Nm", "tau_J_d": "Nm", "loop_time": "s", "success_rate": ""}
     # every optional array, each present when not None
-    OPTIONAL_ARRAYS = TASK_ARRAYS + ("pi_hat",) + ELASTIC_ARRAYS + ROBOT_ARRAYS[1:]
+    OPTIONAL_ARRAYS = TASK_ARRAYS + ("pi_hat",) + ELASTIC_ARRAYS + ROBOT_ARRAYS
 
     def arrays(self) -> dict:
         """Every logged array by name, the optional ones (task space, adaptive,
@@ -399,7 +399,7 @@ class Result:
             replay_info=load_replay_info(directory),
             pi_hat=data.get("pi_hat"),
             parameter_names=tuple(str(x) for x in data["parameter_names"]) if "parameter_names" in data else None,
-            **{k: data.get(k) for k in cls.ELASTIC_ARRAYS + cls.ROBOT_ARRAYS[1:]},
+            **{k: data.get(k) for k in cls.ELASTIC_ARRAYS + cls.ROBOT_ARRAYS},
             **_load_hardware(Path(directory)),
         )
 
