@@ -52,29 +52,37 @@ class CommandFilter:
         self.rate_limited = np.zeros(self.n, dtype=np.int64)  # ticks per joint on which rule 3 acted
         self.saturated = np.zeros(self.n, dtype=np.int64)  # ticks per joint on which rule 2 acted
         self.non_finite = 0  # commands refused by rule 1
-        self._lo = np.empty(self.n)
-        self._hi = np.empty(self.n)
+        self._neg_limits = -lim
+        self._lo, self._hi, self._abs = np.empty(self.n), np.empty(self.n), np.empty(self.n)
+        self._rate, self._sat = np.zeros(self.n, dtype=bool), np.zeros(self.n, dtype=bool)
 
     def step(self, tau, tau_prev, out: np.ndarray, safe=None) -> tuple:
         """Write the command to send into `out` (n,); return (finite, rate_limited,
         saturated): `finite` False means `tau` was not finite and `safe`
         (default: tau_prev, i.e. no change) was filtered instead; the other two
         say whether rules 3 and 2 changed the command on this tick."""
-        finite = bool(np.all(np.isfinite(tau)))
+        finite = bool(np.isfinite(tau).all())
         if not finite:
             self.non_finite += 1
             tau = tau_prev if safe is None else safe
         # rule 3 about the robot's last command, then rule 2: the result obeys both
-        # (|tau_prev| <= tau_max holds by induction from the zero start)
+        # (|tau_prev| <= tau_max holds by induction from the zero start); plain ufuncs
+        # with out=, a few microseconds per tick
         np.subtract(tau_prev, self.step_max, out=self._lo)
         np.add(tau_prev, self.step_max, out=self._hi)
-        np.clip(tau, self._lo, self._hi, out=out)
-        rate = out != tau
-        sat = np.abs(out) > self.torque_limits
-        np.clip(out, -self.torque_limits, self.torque_limits, out=out)
-        self.rate_limited += rate
-        self.saturated += sat
-        return finite, bool(rate.any()), bool(sat.any())
+        np.minimum(tau, self._hi, out=out)
+        np.maximum(out, self._lo, out=out)
+        np.not_equal(out, tau, out=self._rate)
+        np.abs(out, out=self._abs)
+        np.greater(self._abs, self.torque_limits, out=self._sat)
+        np.minimum(out, self.torque_limits, out=out)
+        np.maximum(out, self._neg_limits, out=out)
+        rate, sat = bool(self._rate.any()), bool(self._sat.any())
+        if rate:
+            self.rate_limited += self._rate
+        if sat:
+            self.saturated += self._sat
+        return finite, rate, sat
 
     def check(self, tau_sent: np.ndarray, tau_prev: np.ndarray, tol: float = 1e-9) -> list:
         """The rules broken by a logged command series (T, n) against the previous
