@@ -137,3 +137,24 @@ def test_any_error_in_the_law_ends_with_the_ramp_down(sc):
     assert ctrl.calls == 801 and calls["written"][-1][1] is True
     ramp = res.hardware_log["phase"] == 2
     assert ramp.sum() == int(np.ceil(sc.hardware.ramp_down / 1e-3)) + 1
+
+
+def test_a_time_varying_beta_and_a_callable_controller_get_the_phase_time(sc):
+    """H = (alpha + beta(t)) M needs t in every phase, a callable controller gets t first."""
+    seen = []
+    ctrl = gtc.GTC(sc.robot, K=10.0, Omega=10.0, H=gtc.InertiaScaled(10.0, lambda t: seen.append(t) or 0.0))
+    client, _ = standin.client(sc.robot, sc.trajectory.q0)
+    with pytest.warns(RealtimeWarning):
+        res = gtc.run(dataclasses.replace(sc, controller=ctrl), robot_ip="127.0.0.2", client=client)
+    assert res.success and len(seen) > 1000 and min(seen) == 0.0 and max(seen) >= 0.499
+    times = []
+
+    def law(t, q, qd, q_des, qd_des, qdd_des):
+        times.append(t)
+        return sc.robot.gravity(q)  # the robot adds gravity itself: tau_d = 0
+
+    client, calls = standin.client(sc.robot, sc.trajectory.q0)
+    with pytest.warns(RealtimeWarning):
+        res = gtc.run(dataclasses.replace(sc, controller=law), robot_ip="127.0.0.2", client=client)
+    assert res.success and len(times) == len(calls["written"]) and min(times) == 0.0 and max(times) >= 0.499
+    assert np.allclose([tau for tau, _ in calls["written"]], 0.0)

@@ -394,7 +394,13 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
     if adaptive:  # the estimate used at each tick, as simulate logs it
         L["pi_hat"] = np.zeros((N, len(ctrl.parameters)))
     internals = isinstance(ctrl, GTC) and sc.log_lyapunov
-    torque = ctrl.torque if hasattr(ctrl, "torque") else (lambda q, qd, a, b, c: ctrl(0.0, q, qd, a, b, c))
+    # the law at the phase's time t [s] (a GTC's beta(t), a callable controller's t)
+    if isinstance(ctrl, GTC):
+        torque = lambda t, q, qd, a, b, c: ctrl.torque(q, qd, a, b, c, t=t)
+    elif hasattr(ctrl, "torque"):
+        torque = lambda t, q, qd, a, b, c: ctrl.torque(q, qd, a, b, c)
+    else:
+        torque = ctrl
     if hasattr(ctrl, "reset"):
         ctrl.reset()
     tau_d = np.zeros(n)
@@ -455,7 +461,7 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
                             tau, inner = ctrl.torque_and_internals(q, qd, *r, t=i * DT)
                             L["s"][rows], L["V"][rows] = inner.s, inner.V
                         else:
-                            tau = np.asarray(torque(q, qd, *r), dtype=float)
+                            tau = np.asarray(torque(i * DT, q, qd, *r), dtype=float)
                             L["s"][rows], L["V"][rows] = np.nan, np.nan
                         L["tau_cmd"][rows] = tau
                         np.subtract(tau, robot.gravity(q), out=raw)
