@@ -83,6 +83,8 @@ def test_realtime_modes(monkeypatch, sc):
     (dict(dt=2e-3), r"dt: the FR3 runs its control loop at 1 kHz: expected dt = 0.001 s, got 0.002 s"),
     (dict(log_every=10), "log_every: a robot run logs every tick"),
     (dict(disturbances=(gtc.FramePush("link8", (0, 0, 5.0)),)), "disturbances: a push is simulated physics"),
+    (dict(trajectory=gtc.SumOfCosines([0, 0, 0, -1.5708, 0, 1.5708, 0.7854], [[0, 0, 0, 0.8, 0, 0, 0]], [1.0], 1.0)),
+     r"trajectory: breaks a limit of the robot model, joint joint4: position -0.1\d+ beyond its limit -0.1169"),
 ])
 def test_scenarios_a_robot_cannot_run_are_refused_before_connecting(monkeypatch, sc, change, match):
     monkeypatch.setattr(franka, "_client", lambda: pytest.fail("connected"))

@@ -59,6 +59,7 @@ import numpy as np
 from ..control.adaptive import AdaptiveGTC
 from ..control.joint import GTC
 from ..control.task import TaskGTC
+from ..control.trajectory import check_limits
 from ..simulation.disturbances import FramePush, joint_torque_table
 from ..simulation.scenario import Result, Scenario, _replay_info, _sample
 from .command import CommandFilter
@@ -328,6 +329,13 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
     if np.max(np.abs(qd_des[0])) > 1e-9:
         raise ValueError(f"trajectory: the robot starts at rest, but the trajectory starts at |qd_des(0)| = "
                          f"{np.max(np.abs(qd_des[0])):.3g} rad/s: give one that starts at rest")
+    # the robot stops itself (a reflex) at its joint limits: refuse a trajectory that breaks
+    # the model's position or velocity limits before anything connects
+    broken = check_limits(robot, sc.trajectory, t_track, torque=False)
+    if broken:
+        raise ValueError(f"trajectory: breaks a limit of the robot model, {broken[0]}"
+                         + (f" (and {len(broken) - 1} more)" if len(broken) > 1 else "")
+                         + "; the robot would stop with a reflex there")
     tau_virtual = joint_torque_table(robot, sc.disturbances, t_track)
     flt = CommandFilter(spec.torque_limits, spec.max_torque_rate, DT)
     D = _damping(sc.controller, n)
