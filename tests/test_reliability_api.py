@@ -629,3 +629,24 @@ def test_make_bench_reads_the_elastic_program(bench_run):
     assert note == "" and len(rows) == 2  # trapezoidal and RK4
     assert all(r["pair"]["contains"] and r["rounds"] == 3 and r["ratio"]["median"] > 0 for r in rows)
 
+
+
+def test_simulate_skips_a_sampled_data_check_too_long_to_make_and_says_so():
+    """simulate's pre-run check at delay_ticks = 300 took over 60 s for a 10 ms run: its
+    work is estimated first and, above tuning.SAMPLED_DATA_WORK_LIMIT, the check is
+    skipped with a SampledDataWarning that says so (the run itself goes ahead)."""
+    from gtc.simulation.scenario import SampledDataWarning
+
+    H = np.array([50, 50, 50, 20, 10, 5, 5.0])
+    q = np.array([0, 0.6, 0, -1.2, 0, 0.8, 0])
+    for model in ("rigid", "elastic"):
+        robot = gtc.Robot.lwr4plus()
+        sc = gtc.Scenario(robot, gtc.GTC(robot, K=10 * H, Omega=30.0, H=H), gtc.Hold(q), 0.01,
+                          plant=gtc.PlantSpec(model=model, measurement=gtc.Measurement(delay_ticks=300)))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            res = gtc.simulate(sc, raise_on_failure=False)
+        said = [str(w.message) for w in caught if issubclass(w.category, SampledDataWarning)]
+        assert len(said) == 1 and re.match(r"scenario: the gains are not checked before the run .* with 300 ticks of delay the "
+                                           r"check needs about \S+ operations, above tuning.SAMPLED_DATA_WORK_LIMIT", said[0]), said
+        assert res.t.size == 10

@@ -4,6 +4,7 @@ simulations on an ideal plant (the bounds must hold)."""
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 
@@ -246,3 +247,75 @@ def test_gtc_gains_command_for_the_exp3_gains():
     assert "certificate: gamma" in text and "WARNING: on joint a6" in text
     # K_eff = (1 - 0.9) H Omega = 3 H
     assert "   45.0" in text and "    4.5" in text
+
+
+def _lifted_zoh_radius(m, kp, kd, dt, delay):
+    """The zero-order-hold loop with `delay` ticks as its lifted state (x, v) now and the
+    last `delay` samples: the 2 (delay + 1) matrix the check used to diagonalize."""
+    Phi = np.array([[1.0, dt], [0.0, 1.0]])
+    Gam = np.array([dt * dt / 2, dt]) / m
+    N = 2 * (delay + 1)
+    A = np.zeros((N, N))
+    A[0:2, 0:2] = Phi
+    A[0:2, N - 2:N] -= np.outer(Gam, [kp, kd])
+    for i in range(delay):
+        A[2 * (i + 1):2 * (i + 2), 2 * i:2 * (i + 1)] = np.eye(2)
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def test_zoh_radius_is_the_lifted_loops_on_small_delays():
+    """The companion polynomial of size delay + 2 has the lifted loop's nonzero eigenvalues:
+    the same radius, stable and unstable gains, delays 0 to 6."""
+    rng = np.random.default_rng(3)
+    for delay in range(7):
+        m = 10 ** rng.uniform(-2, 1, 30)
+        kp, kd = 10 ** rng.uniform(0, 4, 30), 10 ** rng.uniform(-1, 2.5, 30)
+        lifted = np.array([_lifted_zoh_radius(*x, 1e-3, delay) for x in zip(m, kp, kd)])
+        np.testing.assert_allclose(tuning._zoh_radii(m, kp, kd, 1e-3, delay), lifted, rtol=1e-10)
+        assert np.any(lifted < 1) and np.any(lifted > 1)
+    # and the check as a whole, per joint, against the lifted loop on the sampled configurations
+    robot = gtc.Robot.lwr4plus(armature=ARMATURE)
+    H = np.array([50, 50, 50, 20, 10, 5, 5.0])
+    check = tuning.sampled_data_margin(robot, H, 30.0, 1e-3, K=10 * H, delay_ticks=2, samples=4, seed=5, warn=False)
+    rng = np.random.default_rng(5)
+    worst = np.zeros(7)
+    for _ in range(4):
+        m = np.diag(robot.mass_matrix(rng.uniform(robot.position_lower, robot.position_upper)))
+        worst = np.maximum(worst, [_lifted_zoh_radius(m[j], 10 * H[j] + 30 * H[j], H[j] + 30 * m[j], 1e-3, 2) for j in range(7)])
+    np.testing.assert_allclose(check.radius, worst, rtol=1e-10)
+
+
+def test_sampled_data_work_is_estimated_and_refused_up_front():
+    """The check's work grows with delay_ticks (and samples): above
+    SAMPLED_DATA_WORK_LIMIT it is refused before any of it, with the number it needs
+    and the largest delay that can be checked (1e6 ticks used to ask numpy for 29 TiB)."""
+    robot = gtc.Robot.lwr4plus(armature=ARMATURE)
+    H = np.array([50, 50, 50, 20, 10, 5, 5.0])
+    for delay in (10**6, 3000):  # (on the lifted state, 10**6 fails at once: 29 TiB)
+        with pytest.raises(ValueError, match=rf"^delay_ticks: .* with {delay} ticks of delay needs about \S+ operations, "
+                                             r"above the limit of 3e\+09 .*: at most 57 ticks can be checked here$"):
+            tuning.sampled_data_margin(robot, H, 30.0, 1e-3, K=10 * H, delay_ticks=delay, warn=False)
+    # the largest delay it names is checked
+    assert tuning.sampled_data_margin(robot, H, 30.0, 1e-3, K=10 * H, delay_ticks=57, samples=3, warn=False).radius.size == 7
+    with pytest.raises(ValueError, match=r"^samples: .* needs about \S+ operations, above the limit .*: use fewer samples$"):
+        tuning.sampled_data_margin(robot, H, 30.0, 1e-3, K=10 * H, samples=10**9, warn=False)
+    # on the elastic plant: the lifted map of size 8 + 2 delay per configuration and joint
+    with pytest.raises(ValueError, match=r"^delay_ticks: the sampled-data check of the elastic plant \(51 configurations of 7 "
+                                         r"joints, 3 torque-loop steps per period\) with 300 ticks .*: at most \d+ ticks"):
+        tuning.sampled_data_margin(gtc.Robot.lwr4plus(), H, 30.0, 1e-3, K=10 * H, delay_ticks=300, plant="elastic",
+                                   elastic=gtc.ElasticJoints.lwr4plus(), warn=False)
+
+
+def test_sampled_data_margin_needs_a_configuration_and_a_cutoff():
+    """samples=0 checked nothing and called every loop stable (radius 0); an elastic
+    velocity_cutoff of 0, below 0 or NaN was analysed or ended in numpy's LinAlgError."""
+    robot = gtc.Robot.lwr4plus(armature=ARMATURE)
+    with pytest.raises(ValueError, match=r"^samples: expected a whole number >= 1, got 0$"):
+        tuning.sampled_data_margin(robot, H3, 30.0, 1e-3, K=10 * H3, samples=0, warn=False)
+    with pytest.raises(ValueError, match=r"^seed: expected a whole number >= 0, got 'a'$"):
+        tuning.sampled_data_margin(robot, H3, 30.0, 1e-3, K=10 * H3, samples=1, seed="a", warn=False)
+    for cutoff in (0.0, -5.0, math.nan):
+        with pytest.raises(ValueError, match=rf"^velocity_cutoff: expected a finite value > 0 \[Hz\], got {cutoff}$"):
+            tuning.sampled_data_margin(gtc.Robot.lwr4plus(), H3, 30.0, 1e-3, K=10 * H3, plant="elastic", samples=1,
+                                       elastic=gtc.ElasticJoints.lwr4plus(), velocity="filtered_difference",
+                                       velocity_cutoff=cutoff, warn=False)

@@ -76,6 +76,12 @@ def _H_matrix(robot: Robot, H, q, beta: float = 0.0) -> np.ndarray:
     return (alpha + b) * robot.mass_matrix(q)
 
 
+def _seed(seed) -> None:
+    """ValueError naming seed unless it is a whole number >= 0 (numpy's generators' seeds)."""
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed: expected a whole number >= 0, got {_checks.show(seed)}")
+
+
 def _gains_of(ctrl_or_gains, n):
     if isinstance(ctrl_or_gains, GTC):
         return ctrl_or_gains.K, ctrl_or_gains.Omega, ctrl_or_gains.H
@@ -323,19 +329,93 @@ class SampledDataCheck:
         return bool(np.all(self.radius < 1.0) and np.all(self.ratio < 2.0))
 
 
+# a bound on the work of one sampled-data check, in floating-point operations (about
+# 2 s on one core): a cost that grows with delay_ticks or samples is estimated before
+# any of it is done, and a check above the bound is refused with the number it needs
+SAMPLED_DATA_WORK_LIMIT = 3e9
+_EIG_OPS = 10.0  # operations of an n x n nonsymmetric eigenvalue problem: about 10 n^3
+_CONFIGURATION_OPS = 3e4  # one sampled configuration: M(q), H(q) and the bookkeeping
+
+
+def _rigid_work(n: int, samples: int, delay: int) -> float:
+    """Operations of sampled_data_margin on the rigid plant: per configuration, M(q)
+    and one companion matrix of size delay + 2 per joint."""
+    return samples * (n * _EIG_OPS * float(delay + 2) ** 3 + _CONFIGURATION_OPS)
+
+
+def _elastic_work(n: int, configurations: int, delay: int, inner_steps: int) -> float:
+    """Operations of elastic_sampled_data_margin: per configuration and joint, the lifted
+    map of size 8 + 2 delay built column by column (each column inner_steps torque-loop
+    steps) and its eigenvalues."""
+    N = 8.0 + 2.0 * delay
+    return configurations * n * (_EIG_OPS * N**3 + N * (_CONFIGURATION_OPS + 7.5e3 * inner_steps) + 1e5)
+
+
+def _refuse_work(work: float, largest_delay: int, delay: int, what: str, base: str = "samples: use fewer samples") -> None:
+    """ValueError naming delay_ticks when work exceeds SAMPLED_DATA_WORK_LIMIT; when even
+    no delay is too much, naming what `base` says ("name: advice")."""
+    if work <= SAMPLED_DATA_WORK_LIMIT:
+        return
+    limit = f"above the limit of {SAMPLED_DATA_WORK_LIMIT:.3g} (tuning.SAMPLED_DATA_WORK_LIMIT)"
+    if largest_delay < 0:
+        name, advice = base.split(": ", 1)
+        raise ValueError(f"{name}: the sampled-data check of {what} needs about {work:.3g} operations"
+                         f"{f' with {delay} ticks of delay' if delay else ''}, {limit}: {advice}")
+    raise ValueError(f"delay_ticks: the sampled-data check of {what} with {delay} ticks of delay needs about {work:.3g} "
+                     f"operations, {limit}: at most {largest_delay} ticks can be checked here")
+
+
+def _largest(work, limit: float) -> int:
+    """The largest delay d >= 0 with work(d) <= limit (work increasing in d), or -1."""
+    if work(0) > limit:
+        return -1
+    lo, hi = 0, 1
+    while work(hi) <= limit:
+        lo, hi = hi, 2 * hi
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if work(mid) <= limit else (lo, mid)
+    return lo
+
+
+def _zoh_radii(m, kp, kd, dt: float, delay: int) -> np.ndarray:
+    """Spectral radius of m x'' = u, u_k = -kp x_{k-d} - kd v_{k-d}, u held over dt, for
+    arrays m, kp, kd (one loop each).
+
+    The lifted loop, (x, v) now and the last d samples, has the characteristic polynomial
+    z^d q(z) with q(z) = z^d (z - 1)^2 + a (z - 1) + b, a = dt^2 kp / (2 m) + dt kd / m and
+    b = dt^2 kp / m (x_{k+1} = Phi x_k - Gam [kp, kd] x_{k-d}: det(z^d (z I - Phi) + Gam k^T)
+    by the rank-one determinant rule): its nonzero eigenvalues are the d + 2 roots of q,
+    the eigenvalues of q's companion matrix (size d + 2 instead of 2 (d + 1))."""
+    m, kp, kd = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (m, kp, kd)))
+    shape = m.shape
+    m, kp, kd = m.ravel(), kp.ravel(), kd.ravel()
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # an overflow gives no radius (inf)
+        a = dt * dt * kp / (2 * m) + dt * kd / m
+        b = dt * dt * kp / m
+    N = delay + 2
+    # q's coefficients, highest power first: z^(d+2) - 2 z^(d+1) + z^d + a z + (b - a)
+    coef = np.zeros((m.size, N + 1))
+    coef[:, 0], coef[:, 1], coef[:, 2] = 1.0, -2.0, 1.0
+    coef[:, N - 1] += a
+    coef[:, N] += b - a
+    radius = np.full(m.size, math.inf)
+    ok = np.all(np.isfinite(coef), axis=1)
+    rows = np.flatnonzero(ok)
+    # companion matrices in chunks of at most about 2^22 entries
+    chunk = max(1, (1 << 22) // (N * N))
+    for i in range(0, rows.size, chunk):
+        r = rows[i:i + chunk]
+        C = np.zeros((r.size, N, N))
+        C[:, 0, :] = -coef[r, 1:]
+        C[:, np.arange(1, N), np.arange(N - 1)] = 1.0
+        radius[r] = np.max(np.abs(np.linalg.eigvals(C)), axis=1)
+    return radius.reshape(shape)
+
+
 def _zoh_radius(m: float, kp: float, kd: float, dt: float, delay: int) -> float:
-    """Spectral radius of m x'' = u, u_k = -kp x_{k-d} - kd v_{k-d}, u held over dt."""
-    Phi = np.array([[1.0, dt], [0.0, 1.0]])
-    Gam = np.array([dt * dt / 2, dt]) / m
-    N = 2 * (delay + 1)  # state: (x, v) now and the last `delay` samples
-    A = np.zeros((N, N))
-    A[0:2, 0:2] = Phi
-    A[0:2, N - 2 : N] -= np.outer(Gam, [kp, kd])
-    for i in range(delay):
-        A[2 * (i + 1) : 2 * (i + 2), 2 * i : 2 * (i + 1)] = np.eye(2)
-    if not np.all(np.isfinite(A)):  # an overflow of dt^2 kp / m: no radius (the caller names the gains)
-        return math.inf
-    return float(np.max(np.abs(np.linalg.eigvals(A))))
+    """Spectral radius of m x'' = u, u_k = -kp x_{k-d} - kd v_{k-d}, u held over dt (_zoh_radii)."""
+    return float(_zoh_radii(m, kp, kd, dt, delay))
 
 
 def sampled_data_margin(robot: Robot, H, Omega, dt: float, *, K=0.0, delay_ticks: int = 0, samples: Optional[int] = None,
@@ -366,24 +446,29 @@ def sampled_data_margin(robot: Robot, H, Omega, dt: float, *, K=0.0, delay_ticks
                                            **elastic_options)
     if elastic is not None or elastic_options:
         raise ValueError(f"elastic: applies to plant='elastic' only, got {sorted(['elastic'] * (elastic is not None) + list(elastic_options))}")
-    samples = 200 if samples is None else samples
+    samples = 200 if samples is None else _checks.whole("samples", samples, 1)
     n = robot.nv
     Om = _finite_diagonal("Omega", Omega, n)
     Kd = _finite_diagonal("K", K, n)
     dt = _checks.finite_number("dt", dt, minimum=0.0, strict=True, unit="[s]")
     delay_ticks = _checks.whole("delay_ticks", delay_ticks, 0)
+    _seed(seed)
+    # the work grows with samples and the delay: estimated and refused before any of it
+    _refuse_work(_rigid_work(n, samples, delay_ticks), _largest(lambda d: _rigid_work(n, samples, d), SAMPLED_DATA_WORK_LIMIT),
+                 delay_ticks, f"{samples} configurations of {n} joints")
     lo = np.where(np.isfinite(robot.position_lower), robot.position_lower, -np.pi)
     hi = np.where(np.isfinite(robot.position_upper), robot.position_upper, np.pi)
     rng = np.random.default_rng(seed)
-    ratio, radius, h = np.zeros(n), np.zeros(n), np.zeros(n)
-    for _ in range(samples):
+    ms, hs = np.zeros((samples, n)), np.zeros((samples, n))
+    for i in range(samples):
         q = rng.uniform(lo, hi)
-        m = np.diag(robot.mass_matrix(q))
-        h = np.diag(_H_matrix(robot, H, q))
-        kp, kd = Kd + h * Om, h + m * Om
-        ratio = np.maximum(ratio, dt * kd / m)
-        for j in range(n):
-            radius[j] = max(radius[j], _zoh_radius(m[j], kp[j], kd[j], dt, int(delay_ticks)))
+        ms[i] = np.diag(robot.mass_matrix(q))
+        hs[i] = np.diag(_H_matrix(robot, H, q))
+    h = hs[-1]
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused just below
+        kp, kd = Kd + hs * Om, hs + ms * Om
+        ratio = np.max(dt * kd / ms, axis=0)
+    radius = np.max(_zoh_radii(ms, kp, kd, dt, delay_ticks), axis=0)
     _overflow("the loop gains dt (H + M Omega) / M and the spectral radius", np.concatenate([ratio, radius]), H=h, Omega=Om, K=Kd, dt=dt)
     check = SampledDataCheck(ratio, radius)
     if warn and (np.any(ratio >= 1.5) or np.any(radius >= 1.0)):
@@ -540,23 +625,29 @@ def elastic_sampled_data_margin(robot: Robot, H, Omega, dt: float, elastic, *, K
     plant_robot = robot if plant_robot is None else plant_robot
     if plant_robot.nv != n:
         raise ValueError(f"plant_robot: expected {n} joints like the controller's model, got {plant_robot.nv}")
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt: expected a finite value > 0 [s], got {dt}")
-    if velocity not in VELOCITY_SENSORS:
+    dt = _checks.finite_number("dt", dt, minimum=0.0, strict=True, unit="[s]")
+    if not (isinstance(velocity, str) and velocity in VELOCITY_SENSORS):
         raise ValueError(f"velocity: expected one of {', '.join(map(repr, VELOCITY_SENSORS))}, got {velocity!r}")
-    if int(delay_ticks) != delay_ticks or delay_ticks < 0:
-        raise ValueError(f"delay_ticks: expected a whole number >= 0, got {delay_ticks}")
+    delay_ticks = _checks.whole("delay_ticks", delay_ticks, 0)
+    velocity_cutoff = _checks.finite_number("velocity_cutoff", velocity_cutoff, minimum=0.0, strict=True, unit="[Hz]")
+    samples = _checks.whole("samples", samples, 0)
+    _seed(seed)
     inner = elastic.torque_rate * dt
     if round(inner) < 1 or abs(inner - round(inner)) > 1e-9 * max(1.0, inner):
         raise ValueError(f"elastic.torque_rate: expected a rate whose period divides dt = {dt} s, got {elastic.torque_rate} Hz")
     p = elastic.arrays(n)
     Bt = p["motor_inertia"] if p["shaped_inertia"].size == 0 else p["shaped_inertia"]
-    Om, Kd = _diagonal("Omega", Omega, n), _diagonal("K", K, n)
-    lv = _diagonal("link_viscous", link_viscous, n)
+    Om, Kd = _finite_diagonal("Omega", Omega, n), _finite_diagonal("K", K, n)
+    lv = _finite_diagonal("link_viscous", link_viscous, n)
+    # the work grows with the configurations, the delay and the torque loop's steps per period
+    count = 1 if q is not None else samples + 1
+    work = lambda d: _elastic_work(n, count, d, int(round(inner)))
+    base = ("elastic.torque_rate: use a torque loop with fewer steps per control period"
+            if _elastic_work(n, 1, 0, int(round(inner))) > SAMPLED_DATA_WORK_LIMIT else "samples: use fewer samples")
+    _refuse_work(work(delay_ticks), _largest(work, SAMPLED_DATA_WORK_LIMIT), delay_ticks,
+                 f"the elastic plant ({count} configurations of {n} joints, {int(round(inner))} torque-loop steps per period)", base)
     if q is not None:
-        configurations = [np.asarray(q, dtype=float)]
-        if configurations[0].shape != (n,):
-            raise ValueError(f"q: expected shape ({n},), got {configurations[0].shape}")
+        configurations = [_checks.finite("q", _checks.vector("q", q, n))]
     else:
         lo = np.where(np.isfinite(plant_robot.position_lower), plant_robot.position_lower, -np.pi)
         hi = np.where(np.isfinite(plant_robot.position_upper), plant_robot.position_upper, np.pi)

@@ -53,7 +53,8 @@ from ..control.trajectory import Trajectory
 
 class SampledDataWarning(UserWarning):
     """simulate(): tuning.sampled_data_margin predicts that the sampled loop of a GTC
-    family controller is unstable at the scenario's dt and measurement delay."""
+    family controller is unstable at the scenario's dt and measurement delay, or that
+    the check was skipped (its work, growing with the delay, above tuning.SAMPLED_DATA_WORK_LIMIT)."""
 
 
 class SimulationError(RuntimeError):
@@ -588,6 +589,19 @@ def check_sampled_data(scenario: Scenario, plant_robot: Optional[Robot] = None):
         return None
     robot = scenario.plant.plant_robot(scenario.robot) if plant_robot is None else plant_robot
     delay = int(scenario.plant.measurement.delay_ticks)
+    # the check's work grows with the delay: a check that would take long is skipped, said so
+    if scenario.plant.model == "elastic":
+        inner = max(1, int(round(scenario.plant.elastic_joints(robot).torque_rate * scenario.dt)))
+        work = tuning._elastic_work(robot.nv, 1, delay, inner)
+    else:
+        work = tuning._rigid_work(robot.nv, SAMPLED_DATA_SAMPLES, delay)
+    if work > tuning.SAMPLED_DATA_WORK_LIMIT:
+        warnings.warn(
+            f"{scenario.name}: the gains are not checked before the run (tuning.sampled_data_margin): with {delay} ticks of "
+            f"delay the check needs about {work:.3g} operations, above tuning.SAMPLED_DATA_WORK_LIMIT = "
+            f"{tuning.SAMPLED_DATA_WORK_LIMIT:.3g}; simulate(..., check_gains=False) skips it without this warning",
+            SampledDataWarning, stacklevel=3)
+        return None
     if scenario.plant.model == "elastic":
         return _check_sampled_data_elastic(scenario, robot, delay)
     check = tuning.sampled_data_margin(robot, ctrl.H, ctrl.Omega, scenario.dt, K=ctrl.K, delay_ticks=delay,
