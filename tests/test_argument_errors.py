@@ -271,3 +271,41 @@ def test_static_deflection_of_huge_gains_solves_or_names_them():
     tau = np.ones(N)
     q = tuning.static_deflection(np.full(N, 1e308), 15.0, 30.0, tau)
     assert np.allclose(q * 1e308, tau, rtol=1e-12)
+
+
+def test_regressor_flags_take_only_a_bool():
+    """passivity_regressor(..., armature="no") added the armature columns (a truthy string)."""
+    r = gtc.Robot.lwr4plus()
+    z = np.zeros(7)
+    for name in ("armature", "friction"):
+        for bad in ("no", 1, None, np.array([True])):
+            with pytest.raises(ValueError, match=rf"^{name}: expected True or False, got "):
+                r.passivity_regressor(z, z, z, z, **{name: bad})
+            with pytest.raises(ValueError, match=rf"^{name}: expected True or False, got "):
+                r.inertial_parameters(**{name: bad})
+    assert r.passivity_regressor(z, z, z, z, armature=np.True_).shape == (7, 77)
+    refused(lambda: r.passivity_regressor(z, z, z, z, friction=True, coulomb_velocity="x"), "coulomb_velocity")
+
+
+def test_elastic_sampled_data_check_names_dt_and_its_gains():
+    """dt="fast" ended in numpy's isfinite TypeError, a NaN K or Omega in LinAlgError."""
+    r = gtc.Robot.lwr4plus()
+    call = lambda **kw: tuning.elastic_sampled_data_margin(r, kw.pop("H", 5.0), kw.pop("Omega", 30.0), kw.pop("dt", 1e-3),
+                                                           gtc.ElasticJoints.lwr4plus(), samples=0, warn=False, **kw)
+    assert call().radius.size == 7
+    assert refused(lambda: call(dt="fast"), "dt") == "dt: expected a real number, got 'fast'"
+    refused(lambda: call(K=math.nan), "K")
+    refused(lambda: call(Omega=math.nan), "Omega")
+    refused(lambda: call(q=[0.0] * 6), "q")
+    refused(lambda: call(delay_ticks="1"), "delay_ticks")
+    refused(lambda: call(velocity=3), "velocity")
+
+
+def test_whole_numbers_mention_the_cores_int_only_for_its_bound():
+    from gtc import _checks
+
+    assert "32-bit" in refused(lambda: _checks.whole("x", 2**40), "x")
+    # convergence_rate's sampling is bounded (0 samples crashed, 10**9 ran for hours)
+    for samples in (0, 10**9):
+        assert refused(lambda: tuning.convergence_rate(gtc.Robot.lwr4plus(), 100.0, 30.0, 10.0, samples=samples), "samples") == \
+            f"samples: expected a whole number >= 1 and <= 100000, got {samples}"

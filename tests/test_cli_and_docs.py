@@ -251,3 +251,51 @@ def test_the_readme_states_what_its_second_tour_prints():
     K_eff = 10 * 15 + 15 * 30.0
     assert abs(long.q_err[-1, 1] - expected / K_eff) < 0.1e-3 and f"{expected / K_eff * 1e3:.1f}" == "3.2"
     assert "1.91 / K_eff = 3.2 mrad" in text
+
+
+GAINS = ["gains", "--H", "15,15,15,6,3,1.5,1.5", "--Omega", "30", "--K", "10H"]
+
+
+@pytest.mark.parametrize("value", ["0", "-5", "nan", "inf"])
+def test_gains_velocity_cutoff_must_be_a_positive_frequency(value, capsys):
+    """--velocity-cutoff 0 meant 100 Hz (`or 100.0`), a negative one was analysed and
+    NaN ended in numpy's "Array must not contain infs or NaNs"."""
+    assert gtc.cli.main(GAINS + ["--plant", "elastic", "--velocity-cutoff", value]) == 2
+    err = capsys.readouterr().err.strip()
+    assert re.fullmatch(rf"gtc: error: --velocity-cutoff: expected a finite value > 0 \[Hz\], got {float(value)}", err), err
+
+
+def test_gains_non_finite_H_is_blamed_on_H_not_on_K_made_of_it(capsys):
+    assert gtc.cli.main(["gains", "--H", "nan", "--Omega", "30", "--K", "100H"]) == 2
+    assert capsys.readouterr().err.strip() == "gtc: error: --H: expected finite numbers, got 'nan'"
+    assert gtc.cli.main(["gains", "--H", "1e300", "--Omega", "30", "--K", "1e10H"]) == 2
+    assert capsys.readouterr().err.strip() == "gtc: error: --K: '1e10H' overflows (not finite) with --H up to 1e+300"
+    # the library's names become the options': dt, H[i]
+    assert gtc.cli.main(GAINS + ["--dt", "nan"]) == 2
+    assert capsys.readouterr().err.strip() == "gtc: error: --dt: expected a finite value > 0, got nan"
+    assert gtc.cli.main(["gains", "--H", "15,15,15,6,3,1.5,-1.5", "--Omega", "30", "--K", "0"]) == 2
+    assert capsys.readouterr().err.strip().startswith("gtc: error: --H[6]: expected")
+
+
+@pytest.mark.parametrize("delay", ["3000", "1000000"])
+def test_gains_delay_ticks_beyond_what_can_be_checked_are_refused_up_front(delay, capsys, monkeypatch):
+    """--delay-ticks 3000 ran for minutes at 0.9 GB, 1e6 asked numpy for 29 TiB: the
+    check's work is estimated first and refused with the number it needs and the limit,
+    before the convergence rate (or anything else) runs."""
+    import gtc.analysis.tuning as tuning
+
+    monkeypatch.setattr(tuning, "convergence_rate", lambda *a, **k: pytest.fail("ran before the refusal"))
+    assert gtc.cli.main(GAINS + ["--delay-ticks", delay]) == 2
+    err = capsys.readouterr().err.strip()
+    assert re.fullmatch(rf"gtc: error: --delay-ticks: the sampled-data check of 200 configurations of 7 joints with {delay} "
+                        r"ticks of delay needs about \S+ operations, above the limit of 3e\+09 "
+                        r"\(tuning.SAMPLED_DATA_WORK_LIMIT\): at most 57 ticks can be checked here", err), err
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "1000000000"])
+def test_info_repetitions_are_bounded_before_any_timing(value, capsys, monkeypatch):
+    """--repetitions 0 was reported as `samples` after the timings ran; 1e9 had no bound."""
+    monkeypatch.setattr(gtc.cli, "_time_call", lambda *a: pytest.fail("timed before the refusal"))
+    assert gtc.cli.main(["info", "lwr4plus", "--repetitions", value]) == 2
+    assert capsys.readouterr().err.strip() == ("gtc: error: --repetitions: expected a whole number from 1 to 1000 "
+                                               f"(timing batches; about 15 ms each), got {value}")

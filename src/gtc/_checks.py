@@ -35,6 +35,14 @@ def number(name: str, x) -> float:
         raise ValueError(f"{name}: expected a real number in the float range, got {show(x)}") from None
 
 
+def flag(name: str, x) -> bool:
+    """A bool (or numpy bool) as a bool, or ValueError naming `name`: a truthy string
+    such as "no", a number or None is not taken for True or False."""
+    if not isinstance(x, (bool, np.bool_)):
+        raise ValueError(f"{name}: expected True or False, got {show(x)}")
+    return bool(x)
+
+
 def finite_number(name: str, x, *, minimum: float = -np.inf, strict: bool = False, unit: str = "") -> float:
     """number(), finite and >= minimum (> minimum if strict), else ValueError naming `name`."""
     v = number(name, x)
@@ -50,7 +58,7 @@ def whole(name: str, x, minimum: int = 0, maximum: int = 2**31 - 1) -> int:
     v = number(name, x)
     if not (np.isfinite(v) and v == int(v) and minimum <= v <= maximum):
         raise ValueError(f"{name}: expected a whole number >= {minimum}{'' if maximum == 2**31 - 1 else f' and <= {maximum}'}"
-                         f"{' (the core takes a 32-bit int)' if np.isfinite(v) and v > maximum else ''}, got {show(x)}")
+                         f"{' (the core takes a 32-bit int)' if np.isfinite(v) and v > maximum == 2**31 - 1 else ''}, got {show(x)}")
     return int(v)
 
 

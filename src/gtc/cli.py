@@ -44,10 +44,18 @@ def _time_call(f, repetitions: int) -> float:
     return float(np.median(samples)) * 1e6
 
 
+# the most timing repetitions `gtc info` takes (each is about 15 ms of calls on a laptop)
+REPETITIONS_LIMIT = 1000
+
+
 def _info(args) -> int:
     from . import _core
     from .control.joint import GTC
 
+    # the timings' cost grows with --repetitions: refused before the model loads
+    if not 1 <= args.repetitions <= REPETITIONS_LIMIT:
+        raise ValueError(f"--repetitions: expected a whole number from 1 to {REPETITIONS_LIMIT} (timing batches; about "
+                         f"15 ms each), got {args.repetitions}")
     robot = _load_robot(args)
     ctrl = GTC(robot, K=100.0, Omega=30.0, H=10.0)
     rng = np.random.default_rng(0)
@@ -135,15 +143,39 @@ def _parse_gain(name: str, text: str, n: int, H=None) -> np.ndarray:
         if t.upper().endswith("H"):
             if H is None or np.ndim(H) != 1:
                 raise ValueError
-            return float(t[:-1] or 1.0) * H
-        vals = [float(x) for x in t.split(",")]
+            vals = [float(t[:-1] or 1.0)]
+        else:
+            vals = [float(x) for x in t.split(",")]
     except ValueError:
         raise ValueError(f"--{name}: expected a number, {n} comma-separated numbers{' or a multiple of H like 100H' if name == 'K' else ''}, got {text!r}") from None
+    # a value that is not finite is refused here, named as given (not as what it makes of K = 100H)
+    bad = [v for v in vals if not np.isfinite(v)]
+    if bad:
+        raise ValueError(f"--{name}: expected finite numbers, got {text!r}")
+    if t.upper().endswith("H"):
+        with np.errstate(over="ignore"):
+            K = vals[0] * H
+        if not np.all(np.isfinite(K)):
+            raise ValueError(f"--{name}: {text!r} overflows (not finite) with --H up to {np.max(np.abs(H)):.3g}")
+        return K
     if len(vals) == 1:
         return np.full(n, vals[0])
     if len(vals) != n:
         raise ValueError(f"--{name}: expected 1 or {n} values, got {len(vals)}")
     return np.array(vals)
+
+
+# the library's argument names as the options of `gtc gains`
+_GAINS_OPTIONS = {"dt": "--dt", "delay_ticks": "--delay-ticks", "velocity_cutoff": "--velocity-cutoff", "alpha": "--alpha",
+                  "K": "--K", "H": "--H", "Omega": "--Omega", "K_eff": "--K-eff", "q": "--q", "qd": "--qd"}
+
+
+def _as_option(e: ValueError) -> ValueError:
+    """e with a leading library argument name (dt: ..., K[2]: ...) as its `gtc gains` option."""
+    m = re.match(r"([A-Za-z_]+)(\[\d+\])?(:.*)", str(e), re.S)
+    if m and m.group(1) in _GAINS_OPTIONS:
+        return ValueError(f"{_GAINS_OPTIONS[m.group(1)]}{m.group(2) or ''}{m.group(3)}")
+    return e
 
 
 def _decay_text(rate: float) -> str:
@@ -154,9 +186,24 @@ def _decay_text(rate: float) -> str:
 
 
 def _gains(args) -> int:
+    try:
+        return _gains_of(args)
+    except ValueError as e:
+        raise _as_option(e) from None
+
+
+def _gains_of(args) -> int:
     from .analysis import tuning
     from .control.joint import GTC, InertiaScaled
 
+    # the options that are numbers, before any work
+    for option, value in (("--dt", args.dt), ("--alpha", args.alpha), ("--velocity-cutoff", args.velocity_cutoff)):
+        if value is not None and not (np.isfinite(value) and value > 0):
+            raise ValueError(f"{option}: expected a finite value > 0{' [Hz]' if option == '--velocity-cutoff' else ''}, got {value}")
+    if args.delay_ticks < 0:
+        raise ValueError(f"--delay-ticks: expected a whole number >= 0, got {args.delay_ticks}")
+    if args.velocity_cutoff is not None and args.plant != "elastic":
+        raise ValueError("--velocity-cutoff: applies to --plant elastic only")
     robot = _load_robot(args)
     n = robot.nv
     if args.alpha is not None:
@@ -180,13 +227,9 @@ def _gains(args) -> int:
     q = np.zeros(n) if args.q is None else _parse_gain("q", args.q, n)
     qd = np.zeros(n) if args.qd is None else _parse_gain("qd", args.qd, n)
     ctrl = GTC(robot, K=K, Omega=Omega, H=H)  # refuses gains without a certificate
-    eff = tuning.effective_gains(robot, ctrl, q, qd)
-    Keff = tuning.inertia_stiffness(robot, H.alpha, K, q) if isinstance(H, InertiaScaled) else tuning.contact_stiffness(K, H, Omega)
-    rate = tuning.convergence_rate(robot, K, Omega, H) if np.all(K > 0) else None
     import warnings as _w
 
-    if args.delay_ticks < 0:
-        raise ValueError(f"--delay-ticks: expected a whole number >= 0, got {args.delay_ticks}")
+    # the sampled-data check first: its work grows with --delay-ticks and is refused before the rest runs
     with _w.catch_warnings():
         _w.simplefilter("ignore")
         if args.plant == "elastic":
@@ -197,11 +240,13 @@ def _gains(args) -> int:
             velocity = "true" if args.velocity_cutoff is None else "filtered_difference"
             sampled = tuning.sampled_data_margin(
                 robot, H, Omega, args.dt, K=K, warn=False, plant="elastic", elastic=ElasticJoints.lwr4plus(),
-                delay_ticks=args.delay_ticks, velocity=velocity, velocity_cutoff=args.velocity_cutoff or 100.0)
+                delay_ticks=args.delay_ticks, velocity=velocity,
+                velocity_cutoff=100.0 if args.velocity_cutoff is None else args.velocity_cutoff)
         else:
-            if args.velocity_cutoff is not None:
-                raise ValueError("--velocity-cutoff: applies to --plant elastic only")
             sampled = tuning.sampled_data_margin(robot, H, Omega, args.dt, K=K, warn=False, delay_ticks=args.delay_ticks)
+    eff = tuning.effective_gains(robot, ctrl, q, qd)
+    Keff = tuning.inertia_stiffness(robot, H.alpha, K, q) if isinstance(H, InertiaScaled) else tuning.contact_stiffness(K, H, Omega)
+    rate = tuning.convergence_rate(robot, K, Omega, H) if np.all(K > 0) else None
     margin, radius = sampled.ratio, sampled.radius
     h_diag = np.diag(tuning._H_matrix(robot, H, q))
     gamma = K / (h_diag * Omega)
@@ -464,7 +509,7 @@ def main(argv=None) -> int:
     p.add_argument("--lock", nargs="*", metavar="JOINT", help="joints to lock at 0 (for a built-in arm, besides its own)")
     p.add_argument("--ee-frame", help="end-effector frame (default: the arm's own, or the link of the last joint)")
     p.add_argument("--armature", help="reflected rotor inertia per joint [kg m^2], comma-separated or one value")
-    p.add_argument("--repetitions", type=int, default=31, help="timing repetitions (default 31)")
+    p.add_argument("--repetitions", type=int, default=31, help=f"timing repetitions, 1 to {REPETITIONS_LIMIT} (default 31)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=_info)
 
@@ -487,7 +532,8 @@ def main(argv=None) -> int:
     p.add_argument("--dt", type=float, default=1e-3, help="control period for the sampled-data check [s]")
     p.add_argument("--plant", default="rigid", choices=["rigid", "elastic"],
                    help="sampled-data check on the rigid arm or on elastic joints behind the torque loop (LWR IV+)")
-    p.add_argument("--delay-ticks", dest="delay_ticks", type=int, default=0, help="measurement delay [control ticks]")
+    p.add_argument("--delay-ticks", dest="delay_ticks", type=int, default=0,
+                   help="measurement delay [control ticks]; the check's work grows with it (tuning.SAMPLED_DATA_WORK_LIMIT)")
     p.add_argument("--velocity-cutoff", dest="velocity_cutoff", type=float,
                    help="elastic: velocity from a filtered difference at this cutoff [Hz] (default: the true velocity)")
     p.add_argument("--json", action="store_true", help="machine-readable output")

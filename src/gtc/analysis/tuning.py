@@ -272,6 +272,9 @@ def _eig_extreme(robot, fn, lo, hi, samples, rng, sign):
     return EigenBound(sign * best, q)
 
 
+CONVERGENCE_SAMPLES_LIMIT = 100_000  # the most configurations convergence_rate samples (a few seconds)
+
+
 def convergence_rate(robot: Robot, K, Omega, H, *, samples: int = 200, seed: int = 0) -> ConvergenceCertificate:
     """A guaranteed exponential rate c with V_GTC(t) <= V(0) exp(-c t) (eqs. 17-21):
     V <= 1/2 sup lambda_max(M) |s|^2 + 1/2 lambda_max(K) |q_err|^2 and
@@ -282,6 +285,9 @@ def convergence_rate(robot: Robot, K, Omega, H, *, samples: int = 200, seed: int
     the rate would not be positive. The inf/sup over the joint-limit box
     (continuous joints: [-pi, pi]) are estimated by sampling plus local refinement."""
     n = robot.nv
+    # two eigenvalue problems per sample (about 30 us): the samples are bounded
+    samples = _checks.whole("samples", samples, 1, maximum=CONVERGENCE_SAMPLES_LIMIT)
+    _seed(seed)
     Kd, Om = _finite_diagonal("K", K, n), _finite_diagonal("Omega", Omega, n)
     bad = np.flatnonzero(~(Kd > 0))
     if bad.size:

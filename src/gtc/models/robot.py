@@ -354,7 +354,7 @@ class Robot:
         (c the centre of mass, I the rotational inertia about the body origin).
         armature=True appends the armature (nv,) [kg m^2]; friction=True appends zeros
         for the viscous and Coulomb columns (2 nv,), as in passivity_regressor."""
-        return _core.inertial_parameters(self._core, bool(armature), bool(friction))
+        return _core.inertial_parameters(self._core, _checks.flag("armature", armature), _checks.flag("friction", friction))
 
     def passivity_regressor(self, q, qd, qd_ref, qdd_ref, *, armature: bool = False, friction: bool = False,
                             coulomb_velocity: float = 0.01) -> np.ndarray:
@@ -373,7 +373,8 @@ class Robot:
         return _core.passivity_regressor(
             self._core, self._rws, *(_checks.vector(name, x, self._nv) for name, x in
                                      (("q", q), ("qd", qd), ("qd_ref", qd_ref), ("qdd_ref", qdd_ref))),
-            bool(armature), bool(friction), float(coulomb_velocity),
+            _checks.flag("armature", armature), _checks.flag("friction", friction),
+            _checks.number("coulomb_velocity", coulomb_velocity),
         )
 
     def _frame(self, frame) -> int:
