@@ -26,10 +26,12 @@ import re
 import warnings
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 import gtc
+import gtc.cli
 from conftest import TWO_LINK_VALID, two_link_urdf
 from gtc import tuning
 
@@ -479,3 +481,123 @@ def test_scenario_and_simulate(data, field, kind):
         return []
 
     outcome(run, spoilt, f"simulate({field} {kind})")
+
+
+# the sampled-data check's delay and cutoff: work estimated and refused, never long ----------
+
+# (value, the argument an error must name, or None: a valid value); pairs, not a dict: True == 1
+DELAYS = [(0, None), (1, None), (5, None), (np.int64(2), None), (2.0, None), (57, "delay_ticks"), (58, "delay_ticks"),
+          (300, "delay_ticks"), (10**6, "delay_ticks"), (2**40, "delay_ticks"), (-1, "delay_ticks"), (1.5, "delay_ticks"),
+          (math.nan, "delay_ticks"), (math.inf, "delay_ticks"), ("1", "delay_ticks"), (None, "delay_ticks"), (True, "delay_ticks")]
+CUTOFFS = [(100.0, None), (1e-300, None), (1e300, None), (np.float32(50.0), None), (3, None), (0.0, "velocity_cutoff"),
+           (-1.0, "velocity_cutoff"), (math.nan, "velocity_cutoff"), (math.inf, "velocity_cutoff"), ("abc", "velocity_cutoff"),
+           (None, "velocity_cutoff"), (True, "velocity_cutoff"), (1 + 1j, "velocity_cutoff")]
+
+
+@FUZZ
+@given(delay=st.sampled_from(DELAYS), cutoff=st.sampled_from([None] + CUTOFFS), plant=st.sampled_from(["rigid", "elastic"]),
+       velocity=st.sampled_from(["true", "filtered_difference"]))
+def test_sampled_data_margin_delay_and_cutoff(delay, cutoff, plant, velocity):
+    """Any delay_ticks and velocity_cutoff: a finite check, or one error naming the one at
+    fault; a delay whose check would take long is refused by its work estimate (item 5)."""
+    H = np.array([15, 15, 15, 6, 3, 1.5, 1.5])
+    (delay, bad_delay) = delay
+    kw = {} if cutoff is None else {"velocity_cutoff": cutoff[0]}
+    spoilt = [bad_delay] + ([] if cutoff is None else [cutoff[1] if plant == "elastic" else "velocity_cutoff"])
+    if plant == "elastic":
+        kw.update(elastic=gtc.ElasticJoints.lwr4plus(), velocity=velocity, samples=1)
+    else:
+        kw.update(samples=3)
+    call = lambda: tuning.sampled_data_margin(robot("lwr4plus"), H, 30.0, 1e-3, K=10 * H, delay_ticks=delay, plant=plant,
+                                              warn=False, **kw)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out = call()
+    except ALLOWED as e:
+        msg = str(e)
+        assert any(s is not None and names(msg, s) for s in spoilt), f"delay {delay!r}, cutoff {cutoff!r} ({plant}): {msg[:300]}"
+        assert "\n" not in msg and "incompatible function arguments" not in msg, msg
+        return
+    assert all(s is None for s in spoilt) or (delay in (57, 58) and bad_delay == "delay_ticks" and spoilt[1:] in ([], [None])), \
+        f"accepted: delay {delay!r}, cutoff {cutoff!r} ({plant})"
+    assert finite(out), out
+
+
+# the command line: gtc gains and gtc info -----------------------------------------------
+
+OPTION_SPOILS = ("nan", "inf", "-inf", "-1", "0", "1e300", "-1e300", "1e-300", "abc", "", "1,2", "1,2,3,4,5,6,7,8", "1e6",
+                 "3000", "58", "1.5", "1e9", "1000000000", "0x10", "100H", "-30H", "2")
+GAINS_BASE = {"--H": "15,15,15,6,3,1.5,1.5", "--Omega": "30", "--K": "10H"}
+GAINS_OPTIONS = ("--K", "--K-eff", "--Omega", "--H", "--alpha", "--q", "--qd", "--dt", "--delay-ticks", "--velocity-cutoff",
+                 "--armature")
+
+
+def option_named(message: str, option: str) -> bool:
+    return re.search(rf"(?<![A-Za-z0-9_-]){re.escape(option)}(?![A-Za-z0-9_-])", message) is not None
+
+
+def cli_outcome(argv, option):
+    """gtc ARGV: rc 0 with finite JSON, or rc 2 with one error line naming `option`
+    (argparse's own: usage lines, then `argument OPTION: ...`); never a traceback."""
+    import contextlib
+    import io
+    import json
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            rc = gtc.cli.main(argv)
+            parsed = True
+        except SystemExit as e:  # argparse's refusal of a value it cannot convert
+            rc, parsed = e.code, False
+    lines = [line for line in err.getvalue().splitlines() if not line.startswith("gtc: warning:")]
+    if rc == 0:
+        assert not lines, f"{argv}: rc 0 with errors: {lines}"
+        data = json.loads(out.getvalue(), parse_constant=lambda c: pytest.fail(f"{argv}: {c} in the output"))
+        return data
+    assert rc == 2, f"{argv}: rc {rc}: {err.getvalue()[-500:]}"
+    error = lines[-1] if not parsed else (lines[0] if len(lines) == 1 else pytest.fail(f"{argv}: not one line: {lines}"))
+    assert option is not None, f"{argv}: valid options refused: {error}"
+    # the option, or the library's name of it inside a formula (gamma = K / (H Omega): expected > -1)
+    library = option.lstrip("-").replace("-", "_")
+    assert option_named(error, option) or (f"{option}:" not in error and re.search(rf"[=(/] ?{library}\b", error)), \
+        f"{argv}: the error does not name {option}: {error}"
+    return None
+
+
+@FUZZ
+@given(data=st.data(), option=st.sampled_from((None,) + GAINS_OPTIONS), value=st.sampled_from(OPTION_SPOILS),
+       plant=st.sampled_from(["rigid", "elastic"]))
+def test_gains_command_line(data, option, value, plant):
+    opts = dict(GAINS_BASE, **{"--plant": plant})
+    if option == "--alpha":
+        del opts["--H"]
+        opts["--K"] = "100"
+    if option == "--K-eff":
+        del opts["--K"]
+    if option == "--velocity-cutoff":
+        opts["--plant"] = "elastic"
+    if option is not None:
+        opts[option] = value
+    argv = ["gains"] + [x for k, v in opts.items() for x in (k, v)] + ["--json"]
+    # a value that merely looks odd may be valid (K = 0, q = 1e300): then it must work
+    cli_outcome(argv, option)
+
+
+INFO_OPTIONS = {"--repetitions": ("0", "-1", "1001", "1000000000", "1e9", "nan", "abc", "", "2", "1"),
+                "--armature": OPTION_SPOILS, "--lock": ("x", "", "a1"), "--ee-frame": ("nope", "", "lwr_link_5")}
+
+
+@FUZZ
+@given(data=st.data(), option=st.sampled_from((None,) + tuple(INFO_OPTIONS)))
+def test_info_command_line(data, option):
+    argv = ["info", "lwr4plus", "--repetitions", "1", "--json"]
+    if option is not None:
+        value = data.draw(st.sampled_from(INFO_OPTIONS[option]))
+        if option == "--repetitions":
+            argv[3] = value
+        else:
+            argv += [option, value]
+    cli_outcome(argv, option)

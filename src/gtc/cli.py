@@ -49,6 +49,13 @@ REPETITIONS_LIMIT = 1000
 
 
 def _info(args) -> int:
+    try:
+        return _info_of(args)
+    except ValueError as e:
+        raise _as_option(e) from None
+
+
+def _info_of(args) -> int:
     from . import _core
     from .control.joint import GTC
 
@@ -167,15 +174,18 @@ def _parse_gain(name: str, text: str, n: int, H=None) -> np.ndarray:
 
 # the library's argument names as the options of `gtc gains`
 _GAINS_OPTIONS = {"dt": "--dt", "delay_ticks": "--delay-ticks", "velocity_cutoff": "--velocity-cutoff", "alpha": "--alpha",
-                  "K": "--K", "H": "--H", "Omega": "--Omega", "K_eff": "--K-eff", "q": "--q", "qd": "--qd"}
+                  "K": "--K", "H": "--H", "Omega": "--Omega", "K_eff": "--K-eff", "q": "--q", "qd": "--qd",
+                  "armature": "--armature"}
 
 
 def _as_option(e: ValueError) -> ValueError:
-    """e with a leading library argument name (dt: ..., K[2]: ...) as its `gtc gains` option."""
-    m = re.match(r"([A-Za-z_]+)(\[\d+\])?(:.*)", str(e), re.S)
-    if m and m.group(1) in _GAINS_OPTIONS:
-        return ValueError(f"{_GAINS_OPTIONS[m.group(1)]}{m.group(2) or ''}{m.group(3)}")
-    return e
+    """e with its leading library argument names (dt: ..., K[2]: ..., H, Omega, K: ...) as
+    the options of `gtc gains` / `gtc info`; other names (elastic.torque_rate) kept."""
+    head, sep, rest = str(e).partition(":")
+    names = [re.fullmatch(r"([A-Za-z_.]+)(\[\d+\])?", x.strip()) for x in head.split(",")]
+    if not sep or not all(names) or not any(m.group(1) in _GAINS_OPTIONS for m in names):
+        return e
+    return ValueError(", ".join(_GAINS_OPTIONS.get(m.group(1), m.group(1)) + (m.group(2) or "") for m in names) + sep + rest)
 
 
 def _decay_text(rate: float) -> str:
@@ -204,6 +214,14 @@ def _gains_of(args) -> int:
         raise ValueError(f"--delay-ticks: expected a whole number >= 0, got {args.delay_ticks}")
     if args.velocity_cutoff is not None and args.plant != "elastic":
         raise ValueError("--velocity-cutoff: applies to --plant elastic only")
+    if args.plant == "elastic":
+        from .simulation.plant import ElasticJoints
+
+        rate = ElasticJoints.lwr4plus().torque_rate
+        inner = rate * args.dt
+        if round(inner) < 1 or abs(inner - round(inner)) > 1e-9 * max(1.0, inner):
+            raise ValueError(f"--dt: expected a control period that the elastic plant's {rate:g} Hz torque loop divides "
+                             f"(torque_rate * dt a whole number), got {args.dt:g} s (torque_rate * dt = {inner:.4g})")
     robot = _load_robot(args)
     n = robot.nv
     if args.alpha is not None:

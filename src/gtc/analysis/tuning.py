@@ -174,9 +174,11 @@ def design_stiffness(K_eff, H, Omega) -> StiffnessDesign:
 
 def inertia_stiffness(robot: Robot, alpha: float, K, q) -> np.ndarray:
     """alpha^2 M(q) + K: the contact stiffness for H = alpha M, Omega = alpha I at q (Remark 3)."""
-    if not alpha > 0:
-        raise ValueError(f"alpha: expected > 0 [1/s], got {alpha}")
-    return alpha**2 * robot.mass_matrix(q) + np.diag(_diagonal("K", K, robot.nv))
+    alpha = _checks.finite_number("alpha", alpha, minimum=0.0, strict=True, unit="[1/s]")
+    Kd = _finite_diagonal("K", K, robot.nv)
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused just below
+        S = np.float64(alpha) ** 2 * robot.mass_matrix(q) + np.diag(Kd)
+    return _overflow("alpha^2 M(q) + K", S, alpha=alpha, K=Kd)
 
 
 def shift_stiffness(K, Omega, Omega_new):
@@ -648,10 +650,12 @@ def elastic_sampled_data_margin(robot: Robot, H, Omega, dt: float, elastic, *, K
     # the work grows with the configurations, the delay and the torque loop's steps per period
     count = 1 if q is not None else samples + 1
     work = lambda d: _elastic_work(n, count, d, int(round(inner)))
-    base = ("elastic.torque_rate: use a torque loop with fewer steps per control period"
-            if _elastic_work(n, 1, 0, int(round(inner))) > SAMPLED_DATA_WORK_LIMIT else "samples: use fewer samples")
+    base = (f"dt, elastic.torque_rate: use fewer torque-loop steps per control period (torque_rate * dt = {inner:.4g})"
+            if _elastic_work(n, 1, 0, int(round(inner))) > SAMPLED_DATA_WORK_LIMIT else
+            f"samples, dt, elastic.torque_rate: use fewer samples or fewer torque-loop steps per control period "
+            f"(torque_rate * dt = {inner:.4g})")
     _refuse_work(work(delay_ticks), _largest(work, SAMPLED_DATA_WORK_LIMIT), delay_ticks,
-                 f"the elastic plant ({count} configurations of {n} joints, {int(round(inner))} torque-loop steps per period)", base)
+                 f"the elastic plant ({count} configurations of {n} joints, {inner:.4g} torque-loop steps per period)", base)
     if q is not None:
         configurations = [_checks.finite("q", _checks.vector("q", q, n))]
     else:
