@@ -299,3 +299,21 @@ def test_info_repetitions_are_bounded_before_any_timing(value, capsys, monkeypat
     assert gtc.cli.main(["info", "lwr4plus", "--repetitions", value]) == 2
     assert capsys.readouterr().err.strip() == ("gtc: error: --repetitions: expected a whole number from 1 to 1000 "
                                                f"(timing batches; about 15 ms each), got {value}")
+
+
+def test_gains_and_info_errors_name_the_option_not_the_librarys_argument(capsys):
+    """A message of the library (dt, H, armature[0], a URDF that does not load) as the
+    option the user gave; an overflow of alpha^2 M was an OverflowError traceback."""
+    cases = [
+        (GAINS + ["--dt", "1e300"], r"--H, --Omega, --K, --dt: the loop gains .* overflows \(not finite\) with .* dt up to 1e\+300"),
+        (["gains", "--alpha", "1e300", "--Omega", "30", "--K", "10"], r"--alpha, --K: alpha\^2 M\(q\) \+ K overflows"),
+        (GAINS + ["--armature", "nan"], r"--armature\[0\]: expected a finite value >= 0, got nan"),
+        (GAINS + ["--robot", "/no/arm.urdf"], r"--robot: URDF file not found or not readable: '/no/arm.urdf'"),
+        (GAINS + ["--plant", "elastic", "--dt", "1e-7"], r"--dt: expected a control period that the elastic plant's 3000 Hz "
+                                                         r"torque loop divides .*, got 1e-07 s"),
+        (["info", "lwr4plus", "--armature", "-1", "--repetitions", "1"], r"--armature\[0\]: expected a finite value >= 0, got -1"),
+    ]
+    for argv, message in cases:
+        assert gtc.cli.main(argv) == 2, argv
+        err = capsys.readouterr().err.strip()
+        assert re.fullmatch("gtc: error: " + message + ".*", err), err

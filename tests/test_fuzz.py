@@ -530,7 +530,7 @@ OPTION_SPOILS = ("nan", "inf", "-inf", "-1", "0", "1e300", "-1e300", "1e-300", "
                  "3000", "58", "1.5", "1e9", "1000000000", "0x10", "100H", "-30H", "2")
 GAINS_BASE = {"--H": "15,15,15,6,3,1.5,1.5", "--Omega": "30", "--K": "10H"}
 GAINS_OPTIONS = ("--K", "--K-eff", "--Omega", "--H", "--alpha", "--q", "--qd", "--dt", "--delay-ticks", "--velocity-cutoff",
-                 "--armature")
+                 "--armature", "--robot")
 
 
 def option_named(message: str, option: str) -> bool:

@@ -11,7 +11,9 @@ import time
 import numpy as np
 
 
-def _load_robot(args):
+def _load_robot(args, robot_option: str = "robot"):
+    """The robot of `gtc info ROBOT` / `gtc gains --robot`; a ValueError names the
+    option (robot_option for a model that does not load: a missing file, bad URDF)."""
     from .simulation.scenario_file import resolve_robot
 
     armature = None if args.armature is None else _numbers("--armature", args.armature)
@@ -20,10 +22,13 @@ def _load_robot(args):
                              ee_frame=args.ee_frame, armature=armature, physical=args.physical)
     except ValueError as e:  # name the command-line option
         msg = str(e)
-        for key, option in (("robot:", "robot"), ("inertia:", "--inertia"), ("locked_joints:", "--lock"), ("frame:", "--ee-frame")):
+        for key, option in (("robot:", robot_option), ("inertia:", "--inertia"), ("locked_joints:", "--lock"),
+                            ("frame:", "--ee-frame"), ("armature", "--armature"), ("physical:", "--physical")):
             if msg.startswith(key):
-                raise ValueError(f"{option}:{msg[len(key):]}") from None
-        raise
+                raise ValueError(f"{option}{msg[len(key):]}" if key == "armature" else f"{option}:{msg[len(key):]}") from None
+        raise ValueError(f"{robot_option}: {msg}") from None
+    except FileNotFoundError as e:
+        raise ValueError(f"{robot_option}: {e}") from None
 
 
 def _numbers(option: str, text: str) -> list:
@@ -222,7 +227,7 @@ def _gains_of(args) -> int:
         if round(inner) < 1 or abs(inner - round(inner)) > 1e-9 * max(1.0, inner):
             raise ValueError(f"--dt: expected a control period that the elastic plant's {rate:g} Hz torque loop divides "
                              f"(torque_rate * dt a whole number), got {args.dt:g} s (torque_rate * dt = {inner:.4g})")
-    robot = _load_robot(args)
+    robot = _load_robot(args, "--robot")
     n = robot.nv
     if args.alpha is not None:
         H = InertiaScaled(args.alpha)
