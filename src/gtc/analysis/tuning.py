@@ -12,6 +12,8 @@ design, certificates, convergence rates, static deflection.
     gtc.tuning.sampled_data_margin(robot, H, Omega, dt, K=K)  the 1 kHz loop per joint: ratio < 2, radius < 1
     gtc.tuning.sampled_data_margin(..., plant="elastic", elastic=gtc.ElasticJoints.lwr4plus())
                                                          the same on elastic joints behind a torque loop
+    gtc.tuning.SAMPLED_DATA_WORK_LIMIT                   the most work a check may take (its cost grows
+                                                         with delay_ticks and samples): refused above it
 
 Gains are given as for the controllers: K and Omega diagonals (scalar or
 (nv,)), H a diagonal, a full matrix, or gtc.InertiaScaled. Matrices are
@@ -438,7 +440,10 @@ def sampled_data_margin(robot: Robot, H, Omega, dt: float, *, K=0.0, delay_ticks
                measurement `delay_ticks` periods old if given.
 
     Worst case over sampled configurations. A warning is issued when a ratio
-    reaches 1.5 or a radius 1 (the loop is at or past its limit).
+    reaches 1.5 or a radius 1 (the loop is at or past its limit). The work grows as
+    samples * nv * (delay_ticks + 2)^3 (one companion matrix per joint and configuration):
+    above SAMPLED_DATA_WORK_LIMIT operations the check is refused before it starts
+    (ValueError naming delay_ticks, the operations needed and the largest delay that fits).
 
     plant="elastic" checks the gains on elastic joints behind a joint torque
     controller instead (elastic: a gtc.ElasticJoints; further keywords of
@@ -624,7 +629,9 @@ def elastic_sampled_data_margin(robot: Robot, H, Omega, dt: float, elastic, *, K
     ("true" or "filtered_difference" at velocity_cutoff [Hz]). Worst case over q = 0
     and `samples` random configurations in the joint-limit box, or at the
     configuration q if given. Per joint, ignoring the coupling through M's
-    off-diagonal terms, Coulomb friction, noise and quantization."""
+    off-diagonal terms, Coulomb friction, noise and quantization. The work grows with the
+    configurations, the delay (a lifted map of size 8 + 2 delay_ticks) and the torque-loop
+    steps per period: above SAMPLED_DATA_WORK_LIMIT it is refused before it starts."""
     from ..simulation.plant import ElasticJoints, VELOCITY_SENSORS
 
     if not isinstance(elastic, ElasticJoints):

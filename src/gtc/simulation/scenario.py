@@ -579,7 +579,9 @@ def check_sampled_data(scenario: Scenario, plant_robot: Optional[Robot] = None):
     other controllers. Issues a SampledDataWarning when sampling makes a joint's
     loop unstable: dt (H + M Omega) / M >= 2, or a zero-order-hold spectral radius
     >= 1 on a joint whose continuous loop is stable (K + H Omega > 0; zero or
-    negative stiffness, K <= -H Omega, is the certificate's business, not this check's)."""
+    negative stiffness, K <= -H Omega, is the certificate's business, not this check's).
+    A check whose work (growing with the delay) is above tuning.SAMPLED_DATA_WORK_LIMIT
+    is not made: a SampledDataWarning says so, and None is returned."""
     import warnings
 
     from ..analysis import tuning
