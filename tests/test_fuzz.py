@@ -379,6 +379,7 @@ TUNING = {
     "sampled_data_margin": (("H", "Omega", "dt", "K"), lambda a: tuning.sampled_data_margin(
         robot("lwr4plus"), a["H"], a["Omega"], a["dt"], K=a["K"], samples=3, warn=False)),
     "convergence_rate": (("K", "Omega", "H"), lambda a: tuning.convergence_rate(robot("lwr4plus"), a["K"], a["Omega"], a["H"], samples=3)),
+    "inertia_stiffness": (("alpha", "K"), lambda a: tuning.inertia_stiffness(robot("lwr4plus"), a["alpha"], a["K"], np.zeros(7))),
 }
 
 
@@ -390,6 +391,7 @@ def test_tuning(data, fn, kind):
     a["K_eff"] = gain(data.draw, 7, 2000.0, 5000.0)  # above H Omega: a certified design
     a["tau_ext"] = data.draw(vectors(7, -20, 20))
     a["dt"] = data.draw(st.sampled_from([1e-3, 5e-4, 2e-3]))
+    a["alpha"] = data.draw(st.floats(0.5, 50.0))
     spoilt = None
     if kind is not None:
         spoilt = data.draw(st.sampled_from(keys))
@@ -398,6 +400,10 @@ def test_tuning(data, fn, kind):
                        "string": "abc", "none": None, "complex": 1e-3 + 1j, "list": [1e-3], "int": 1}[kind]
             if kind in ("huge", "int"):
                 spoilt = None if kind == "int" else spoilt  # dt = 1 s is a valid (slow) rate
+        elif spoilt == "alpha":  # a scalar: its spoils as for dt, and a value that overflows alpha^2 M
+            a["alpha"] = {"negative": -1.0, "zero": 0.0, "nan": math.nan, "inf": math.inf, "huge": 1e300, "shape": np.zeros(2),
+                          "string": "abc", "none": None, "complex": 1 + 1j, "list": [1.0], "int": 3}[kind]
+            spoilt = None if kind == "int" else spoilt
         elif spoilt == "tau_ext":
             a["tau_ext"] = spoil(data.draw, kind if kind in SPOILS else "nan", a["tau_ext"])
         else:
