@@ -647,6 +647,6 @@ def test_simulate_skips_a_sampled_data_check_too_long_to_make_and_says_so():
             warnings.simplefilter("always")
             res = gtc.simulate(sc, raise_on_failure=False)
         said = [str(w.message) for w in caught if issubclass(w.category, SampledDataWarning)]
-        assert len(said) == 1 and re.match(r"scenario: the gains are not checked before the run .* with 300 ticks of delay the "
-                                           r"check needs about \S+ operations, above tuning.SAMPLED_DATA_WORK_LIMIT", said[0]), said
+        assert len(said) == 1 and re.match(r"scenario: the gains are not checked before the run .* with 300 ticks of delay"
+                                           r"( and 3 torque-loop steps per period)? the check needs about \S+ operations, above tuning.SAMPLED_DATA_WORK_LIMIT", said[0]), said
         assert res.t.size == 10

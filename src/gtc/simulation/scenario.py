@@ -592,15 +592,17 @@ def check_sampled_data(scenario: Scenario, plant_robot: Optional[Robot] = None):
     robot = scenario.plant.plant_robot(scenario.robot) if plant_robot is None else plant_robot
     delay = int(scenario.plant.measurement.delay_ticks)
     # the check's work grows with the delay: a check that would take long is skipped, said so
+    steps = ""
     if scenario.plant.model == "elastic":
         inner = max(1, int(round(scenario.plant.elastic_joints(robot).torque_rate * scenario.dt)))
         work = tuning._elastic_work(robot.nv, 1, delay, inner)
+        steps = f" and {inner} torque-loop steps per period"
     else:
         work = tuning._rigid_work(robot.nv, SAMPLED_DATA_SAMPLES, delay)
     if work > tuning.SAMPLED_DATA_WORK_LIMIT:
         warnings.warn(
             f"{scenario.name}: the gains are not checked before the run (tuning.sampled_data_margin): with {delay} ticks of "
-            f"delay the check needs about {work:.3g} operations, above tuning.SAMPLED_DATA_WORK_LIMIT = "
+            f"delay{steps} the check needs about {work:.3g} operations, above tuning.SAMPLED_DATA_WORK_LIMIT = "
             f"{tuning.SAMPLED_DATA_WORK_LIMIT:.3g}; simulate(..., check_gains=False) skips it without this warning",
             SampledDataWarning, stacklevel=3)
         return None
