@@ -141,9 +141,10 @@ def test_an_unknown_robot_name_lists_the_built_in_ones(tmp_path, capsys):
     from gtc.models import examples
 
     names = ", ".join(repr(n) for n in ("lwr4plus",) + examples.NAMES)
-    for argv in (["gains", "--robot", "nosuch", "--K", "1", "--Omega", "1", "--H", "1"], ["info", "nosuch"]):
+    # named as given: the option --robot of gtc gains, the argument robot of gtc info
+    for argv, option in ((["gains", "--robot", "nosuch", "--K", "1", "--Omega", "1", "--H", "1"], "--robot"), (["info", "nosuch"], "robot")):
         assert gtc.cli.main(argv) == 2
-        assert capsys.readouterr().err.strip() == f"gtc: error: robot: expected a built-in name ({names}) or a URDF file path, got 'nosuch'"
+        assert capsys.readouterr().err.strip() == f"gtc: error: {option}: expected a built-in name ({names}) or a URDF file path, got 'nosuch'"
     # the scenario files use the same names
     f = tmp_path / "s.toml"
     f.write_text((ROOT / "examples" / "lwr_tracking.toml").read_text().replace('model = "lwr4plus"\ninertia = "identified"', 'model = "nosuch"'))
