@@ -53,7 +53,8 @@ from ..control.trajectory import Trajectory
 
 class SampledDataWarning(UserWarning):
     """simulate(): tuning.sampled_data_margin predicts that the sampled loop of a GTC
-    family controller is unstable at the scenario's dt and measurement delay."""
+    family controller is unstable at the scenario's dt and measurement delay, or that
+    the check was skipped (its work, growing with the delay, above tuning.SAMPLED_DATA_WORK_LIMIT)."""
 
 
 class SimulationError(RuntimeError):
@@ -607,7 +608,9 @@ def check_sampled_data(scenario: Scenario, plant_robot: Optional[Robot] = None):
     other controllers. Issues a SampledDataWarning when sampling makes a joint's
     loop unstable: dt (H + M Omega) / M >= 2, or a zero-order-hold spectral radius
     >= 1 on a joint whose continuous loop is stable (K + H Omega > 0; zero or
-    negative stiffness, K <= -H Omega, is the certificate's business, not this check's)."""
+    negative stiffness, K <= -H Omega, is the certificate's business, not this check's).
+    A check whose work (growing with the delay) is above tuning.SAMPLED_DATA_WORK_LIMIT
+    is not made: a SampledDataWarning says so, and None is returned."""
     import warnings
 
     from ..analysis import tuning
@@ -617,6 +620,21 @@ def check_sampled_data(scenario: Scenario, plant_robot: Optional[Robot] = None):
         return None
     robot = scenario.plant.plant_robot(scenario.robot) if plant_robot is None else plant_robot
     delay = int(scenario.plant.measurement.delay_ticks)
+    # the check's work grows with the delay: a check that would take long is skipped, said so
+    steps = ""
+    if scenario.plant.model == "elastic":
+        inner = max(1, int(round(scenario.plant.elastic_joints(robot).torque_rate * scenario.dt)))
+        work = tuning._elastic_work(robot.nv, 1, delay, inner)
+        steps = f" and {inner} torque-loop steps per period"
+    else:
+        work = tuning._rigid_work(robot.nv, SAMPLED_DATA_SAMPLES, delay)
+    if work > tuning.SAMPLED_DATA_WORK_LIMIT:
+        warnings.warn(
+            f"{scenario.name}: the gains are not checked before the run (tuning.sampled_data_margin): with {delay} ticks of "
+            f"delay{steps} the check needs about {work:.3g} operations, above tuning.SAMPLED_DATA_WORK_LIMIT = "
+            f"{tuning.SAMPLED_DATA_WORK_LIMIT:.3g}; simulate(..., check_gains=False) skips it without this warning",
+            SampledDataWarning, stacklevel=3)
+        return None
     if scenario.plant.model == "elastic":
         return _check_sampled_data_elastic(scenario, robot, delay)
     check = tuning.sampled_data_margin(robot, ctrl.H, ctrl.Omega, scenario.dt, K=ctrl.K, delay_ticks=delay,
