@@ -10,6 +10,7 @@ import base64
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -243,3 +244,139 @@ def test_report_without_a_browser_notes_the_missing_strip(push_runs, tmp_path, m
     title, images, body = rp.report_replays(tmp_path, e3, None, setup)
     assert images == [] and "Still frames of the push skipped: no chromium on PATH" in body
     assert "href='replay_exp3.html'" in body and (tmp_path / "replay_exp3.html").stat().st_size > 1e5
+
+
+# the page is one of gtc's single files (gtc._results_dir.write_file) -------------------------
+
+
+def digests(folder) -> dict:
+    import hashlib
+
+    return {p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def replay_cli(capsys, *args) -> tuple:
+    """rc and the error lines of an in-process `gtc replay`."""
+    import gtc.cli
+
+    rc = gtc.cli.main(["replay", *map(str, args)])
+    err = [x for x in capsys.readouterr().err.strip().splitlines() if not x.startswith("gtc: warning: ")]
+    return rc, err
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    return gtc.simulate(push_scenario(duration=0.1))
+
+
+def test_replay_never_overwrites_the_run_or_a_users_file(short_run, tmp_path, capsys):
+    from gtc._results_dir import foreign_files
+
+    run = short_run.save(tmp_path / "run")
+    user = tmp_path / "slides.html"
+    user.write_text("<p>my slides</p>")
+    before = digests(tmp_path)
+    for target, message in (
+        (run / "results.npz", f"-o: '{run / 'results.npz'}' is a file gtc did not write (no 'gtc-file' marker)"),
+        (user, f"-o: '{user}' is a file gtc did not write (no 'gtc-file' marker)"),
+        (run, f"-o: expected a file, got '{run}', which is a folder; give a file name, e.g. {run / 'replay.html'}"),
+        (tmp_path, f"-o: expected a file, got '{tmp_path}', which is a folder"),
+        (user / "p.html", f"-o: '{user / 'p.html'}' is below '{user}', which is a file, not a folder"),
+    ):
+        rc, err = replay_cli(capsys, run, "-o", target, "--fps", "10")
+        assert rc == 2 and len(err) == 1 and err[0].startswith(f"gtc: error: {message}"), err
+    assert digests(tmp_path) == before
+    gtc.Result.load(run)  # the run is still there
+    # gtc's own page is replaced, in place it is listed in the folder's manifest
+    assert replay_cli(capsys, run, "-o", tmp_path / "page.html", "--fps", "10") == (0, [])
+    assert replay_cli(capsys, run, "-o", tmp_path / "page.html", "--fps", "5") == (0, [])
+    assert replay_cli(capsys, run, "--fps", "10") == (0, [])
+    assert foreign_files(run) == [] and "gtc-file: replay" in (run / "replay.html").read_text()[:1000]
+    assert replay_cli(capsys, run, "--fps", "5") == (0, [])
+
+
+def test_an_in_place_replay_checks_the_folder_before_it_writes(short_run, tmp_path, capsys):
+    import shutil
+
+    from gtc._results_dir import MANIFEST, foreign_files
+
+    # a folder with a result but no manifest (e.g. copied by hand) and a user's replay.html
+    run = short_run.save(tmp_path / "run")
+    bare = tmp_path / "bare"
+    shutil.copytree(run, bare)
+    (bare / MANIFEST).unlink()
+    (bare / "replay.html").write_text("<p>my page</p>")
+    rc, err = replay_cli(capsys, bare, "--fps", "10")
+    assert rc == 2 and err == [f"gtc: error: RESULT_DIR: '{bare}' is not a gtc results folder (no gtc-manifest.json): "
+                               "the page is not written into it; give -o FILE"]
+    assert (bare / "replay.html").read_text() == "<p>my page</p>"
+    # a gtc folder with a user's replay.html: refused, the page neither overwritten nor listed as gtc's
+    (run / "replay.html").write_text("<p>my page</p>")
+    rc, err = replay_cli(capsys, run, "--fps", "10")
+    assert rc == 2 and err == [f"gtc: error: RESULT_DIR: '{run / 'replay.html'}' is a file gtc did not write (no 'gtc-file' "
+                               "marker); gtc replaces only its own files: give a new name, or move that file away"]
+    assert (run / "replay.html").read_text() == "<p>my page</p>" and foreign_files(run) == ["replay.html"]
+
+
+def test_replay_into_a_read_only_place_is_one_line(short_run, tmp_path):
+    import os
+    import tempfile
+
+    if os.geteuid() == 0:  # root writes anywhere: the check runs as the user nobody
+        from test_results_dir import _as_unprivileged_user
+    else:
+        _as_unprivileged_user = lambda fn: fn()  # noqa: E731
+    base = Path(tempfile.mkdtemp(prefix="gtc-ro-"))
+    try:
+        run = short_run.save(base / "run")
+        for p in [base, *base.rglob("*")]:
+            p.chmod(0o755 if p.is_dir() else 0o644)
+        ro = base / "ro"
+        ro.mkdir(mode=0o555)
+        ro.chmod(0o555)
+
+        def go():
+            import contextlib
+            import io
+
+            import gtc.cli
+
+            out = []
+            for args in (["-o", ro / "p.html"], []):  # []: into run/, which this user may not write
+                err = io.StringIO()
+                with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+                    rc = gtc.cli.main(["replay", str(run), *map(str, args), "--fps", "5"])
+                out.append([rc, err.getvalue()])
+            return out
+
+        for rc, stderr in _as_unprivileged_user(go):
+            lines = [x for x in stderr.strip().splitlines() if not x.startswith("gtc: warning: ")]
+            assert rc == 2 and len(lines) == 1 and "Traceback" not in stderr, stderr
+            assert re.match(r"gtc: error: (-o|RESULT_DIR): cannot write '.*': '.*' is not writable", lines[0]), lines[0]
+    finally:
+        (base / "ro").chmod(0o755)
+        import shutil
+
+        shutil.rmtree(base)
+
+
+def test_a_page_too_large_is_refused_before_it_is_built(short_run, tmp_path, capsys, monkeypatch):
+    run = short_run.save(tmp_path / "run")
+    frames, size = rp.page_size([short_run], 1e9)
+    assert frames == int(round(short_run.t[-1] * 1e9)) + 1 and size > 1e11
+    assert rp.page_size([short_run], 10)[0] == len(rp._display_ticks(short_run.t, 10))
+    monkeypatch.setattr(rp, "_make_run", lambda *a: pytest.fail("the page was being built"))
+    with pytest.raises(ValueError, match=rf"fps: 1e\+09 frames per second need {frames:,} display frames, a page of about "
+                                         r"[\d,]+ MB; the limit is 256 MB \(gtc.viz.replay.MAX_PAGE_BYTES\): give fps <= "):
+        rp.replay_html(short_run, fps=1e9)
+    rc, err = replay_cli(capsys, run, "--fps", "1e9")
+    assert rc == 2 and len(err) == 1 and err[0].startswith(f"gtc: error: --fps: 1e+09 frames per second need {frames:,} display frames")
+    assert not (run / "replay.html").exists()
+    # gtc simulate --replay: refused before the run
+    from gtc import cli
+    from gtc.simulation import scenario as scenario_module
+
+    monkeypatch.setattr(scenario_module, "simulate", lambda *a, **k: pytest.fail("the run started"))
+    rc = cli.main(["simulate", str(Path(__file__).parents[1] / "examples" / "lwr_tracking.toml"), "--out", str(tmp_path / "o"), "--replay", "--fps", "1e9"])
+    assert rc == 2 and "--fps: 1e+09 frames per second need" in capsys.readouterr().err and not (tmp_path / "o").exists()

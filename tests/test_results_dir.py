@@ -454,3 +454,148 @@ def test_to_pandas_has_the_columns_its_docstring_names(result):
     np.testing.assert_array_equal(df["q_err[a2]"], result.q[:, 1] - result.q_des[:, 1])
     np.testing.assert_array_equal(df["qd_err[e1]"], result.qd[:, 2] - result.qd_des[:, 2])
     assert len(df) == result.t.size
+
+
+# single files (replay pages, and the files of later tools) -------------------------------
+
+
+def digest(path: Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def page(kind="replay", body="hello"):
+    return f"<!DOCTYPE html>\n<!-- {_results_dir.file_marker(kind)} -->\n<p>{body}</p>\n"
+
+
+def test_a_single_file_replaces_only_gtcs_own_file_of_its_kind(tmp_path):
+    target = tmp_path / "sub" / "page.html"
+    assert _results_dir.write_file(target, page(body="one"), "replay") == target  # folders above are created
+    assert _results_dir.file_kind(target) == "replay"
+    _results_dir.write_file(target, page(body="two"), "replay")  # gtc's own: replaced
+    assert "two" in target.read_text() and sorted(p.name for p in target.parent.iterdir()) == ["page.html"]
+    # a user's file, a gtc file of another kind, a folder, a link, a path below a file: refused, unchanged
+    user = tmp_path / "notes.html"
+    user.write_text("<p>mine</p>")
+    other = tmp_path / "robot.urdf"
+    other.write_text(f"<?xml version='1.0'?>\n<!-- {_results_dir.file_marker('urdf')} -->\n<robot/>\n")
+    link = tmp_path / "link.html"
+    link.symlink_to(target)
+    before = {p: digest(p) for p in (user, other, target)}
+    for path, message in (
+        (user, r"path: '.*notes.html' is a file gtc did not write \(no 'gtc-file' marker\); gtc replaces only its own files"),
+        (other, r"path: '.*robot.urdf' is a gtc urdf file, not a replay file"),
+        (tmp_path / "sub", r"path: expected a file, got '.*sub', which is a folder; give a file name, e.g. .*sub/replay.html"),
+        (link, r"path: '.*link.html' is a symbolic link"),
+        (user / "x.html", r"path: '.*notes.html/x.html' is below '.*notes.html', which is a file, not a folder"),
+    ):
+        with pytest.raises(ResultsDirError, match=message):
+            _results_dir.write_file(path, page(), "replay")
+        with pytest.raises(ResultsDirError, match=message):
+            _results_dir.check_file_writable(path, "replay")
+    assert {p: digest(p) for p in before} == before
+    # gtc's own data must carry the marker of its kind (a programming error otherwise)
+    with pytest.raises(ValueError, match=r"data: expected the marker file_marker\('replay'\)"):
+        _results_dir.write_file(tmp_path / "new.html", "<p>no marker</p>", "replay")
+    with pytest.raises(ValueError, match=r"data: expected the marker file_marker\('replay'\)"):
+        _results_dir.write_file(tmp_path / "new.html", page("urdf"), "replay")
+    assert not (tmp_path / "new.html").exists()
+    # nothing left beside the files
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.html", "notes.html", "robot.urdf", "sub"]
+
+
+def test_a_single_file_in_a_gtc_folder_is_listed_in_its_manifest(result, tmp_path):
+    out = result.save(tmp_path / "run")
+    _results_dir.write_file(out / "extra.html", page(), "replay")
+    assert _results_dir.foreign_files(out) == []
+    result.save(out)  # the folder stays gtc's: replaced whole, the page with it
+    assert not (out / "extra.html").exists()
+    # gtc's results.npz carries no marker: never replaced by a single file
+    before = digest(out / "results.npz")
+    with pytest.raises(ResultsDirError, match=r"-o: '.*results.npz' is a file gtc did not write"):
+        _results_dir.write_file(out / "results.npz", page(), "replay", "-o")
+    assert digest(out / "results.npz") == before
+
+
+def test_a_single_file_in_a_read_only_place_is_refused():
+    import shutil
+
+    base = Path(tempfile.mkdtemp(prefix="gtc-ro-"))
+    try:
+        base.chmod(0o1777)
+        ro = base / "ro"
+        ro.mkdir()
+        own = ro / "old.html"
+        own.write_text(page())
+        ro.chmod(0o555)
+
+        def check():
+            out = []
+            for target in (ro / "new.html", own, ro / "a" / "b.html"):
+                try:
+                    _results_dir.write_file(target, page(), "replay", "-o")
+                    out.append("written")
+                except ResultsDirError as e:
+                    out.append(str(e))
+            return out
+
+        outcome = _as_unprivileged_user(check)
+        assert outcome == [f"-o: cannot write '{ro / 'new.html'}': '{ro}' is not writable (Permission denied)",
+                           f"-o: cannot write '{own}': '{ro}' is not writable",
+                           f"-o: cannot write '{ro / 'a' / 'b.html'}': '{ro}' is not writable (Permission denied)"]
+        assert sorted(p.name for p in ro.iterdir()) == ["old.html"]
+    finally:
+        (base / "ro").chmod(0o755)
+        shutil.rmtree(base)
+
+
+def test_a_parts_folder_is_new_or_a_gtc_folder_of_its_kind_and_identity(result, tmp_path, monkeypatch):
+    kw = dict(patterns=("results/part-*.bin",), identity={"base": "a"})
+    out = _results_dir.open_parts_folder(tmp_path / "sweep", "sweep", **kw)
+    (out / "results").mkdir()
+    _results_dir.register(out, "results")
+    (out / "results" / "part-1.bin").write_bytes(b"1")
+    (out / "results" / ".x.gtc-partial-0123abcd").write_bytes(b"")  # a killed atomic write: gtc's
+    assert _results_dir.foreign_files(out) == []
+    # a second run needs resume; resume needs the same identity
+    with pytest.raises(ResultsDirError, match=r"out: '.*sweep' already holds the results of a sweep; use resume to continue it"):
+        _results_dir.open_parts_folder(out, "sweep", **kw)
+    assert _results_dir.open_parts_folder(out, "sweep", resume=True, **kw) == out
+    with pytest.raises(ResultsDirError, match=r"resume: '.*sweep' holds the results of another sweep \(base a; this one: base b\)"):
+        _results_dir.open_parts_folder(out, "sweep", resume=True, patterns=kw["patterns"], identity={"base": "b"})
+    # resume accepts nothing else: a missing or empty folder, a result folder, an old folder without a manifest
+    (tmp_path / "empty").mkdir()
+    run = result.save(tmp_path / "run")
+    old = tmp_path / "old"
+    (old / "results").mkdir(parents=True)
+    (old / "results" / "part-1.bin").write_bytes(b"1")
+    for target, message in ((tmp_path / "none", r"resume: expected a gtc sweep folder to continue, got '.*none', which does not exist"),
+                            (tmp_path / "empty", r"resume: expected a gtc sweep folder to continue, got '.*empty', an empty folder"),
+                            (run, r"out: '.*run' is a gtc result folder, not a sweep folder"),
+                            (old, r"out: '.*old' holds files gtc did not write \(results, results/part-1.bin\)")):
+        with pytest.raises(ResultsDirError, match=message):
+            _results_dir.open_parts_folder(target, "sweep", resume=True, **kw)
+    # a user's file in it, and the working directory: refused either way
+    (out / "results" / "notes.txt").write_text("mine")
+    with pytest.raises(ResultsDirError, match=r"holds files gtc did not write \(results/notes.txt\)"):
+        _results_dir.open_parts_folder(out, "sweep", resume=True, **kw)
+    monkeypatch.chdir(tmp_path / "empty")
+    with pytest.raises(ResultsDirError, match="which is the working directory"):
+        _results_dir.open_parts_folder(".", "sweep", **kw)
+    assert not any((tmp_path / "empty").iterdir()) and not (tmp_path / "none").exists()
+
+
+def test_write_into_writes_only_absent_or_listed_files(tmp_path):
+    out = _results_dir.open_parts_folder(tmp_path / "sweep", "sweep")
+    _results_dir.write_into(out, "best.csv", b"a\n")
+    _results_dir.write_into(out, "best.csv", b"b\n")  # listed: replaced
+    assert (out / "best.csv").read_bytes() == b"b\n" and _results_dir.foreign_files(out) == []
+    assert sorted(p.name for p in out.iterdir()) == ["best.csv", MANIFEST]
+    (out / "plot.png").write_bytes(b"mine")  # a user's file that appeared during the run
+    with pytest.raises(ResultsDirError, match=r"--out: '.*sweep' holds files gtc did not write \(plot.png\)"):
+        _results_dir.write_into(out, "plot.png", b"png", name="--out")
+    assert (out / "plot.png").read_bytes() == b"mine"
+    with pytest.raises(ResultsDirError, match="is not a gtc results folder"):
+        _results_dir.write_into(tmp_path, "best.csv", b"x")
+    assert not (tmp_path / "best.csv").exists()

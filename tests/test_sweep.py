@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -60,7 +61,7 @@ def test_sweep_on_a_local_cluster_equals_a_serial_run(tmp_path):
     # gamma = -300 / 30 < -1: recorded as diverged with its error, the sweep went on
     bad = [r for r in par["rows"] if r["k"] == -300.0]
     assert bad and all(r["diverged"] and "runaway" in r["error"] and r["certificate"] == "none" for r in bad)
-    with pytest.raises(ValueError, match="already holds results; use --resume"):
+    with pytest.raises(ValueError, match=r"out: .* already holds the results of a sweep; use resume=True to continue it"):
         run_sweep(spec, tmp_path / "ser", serial=True, progress=False)
 
 
@@ -311,3 +312,168 @@ def test_the_velocity_claim_sweep_file_loads_and_crosses_every_sample_with_the_g
     short = type(spec)(**{**spec.__dict__, "duration": 0.05})
     rows = run_batch(short, [p for p in spec.points if p["delay_ticks"] == 0 and p["link_sensor"] == 0][:1])
     assert rows[0]["error"] == "" and not rows[0]["diverged"] and math.isfinite(rows[0]["rms_qd_err"])
+
+
+# the sweep folder: gtc's own, with a manifest; a user's files are never touched ----------
+
+
+def tree(folder: Path) -> dict:
+    import hashlib
+
+    return {p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def gtc_main(capsys, *args) -> tuple:
+    """rc and the error lines of an in-process gtc command."""
+    import gtc.cli
+
+    rc = gtc.cli.main([str(a) for a in args])
+    # the progress line (carriage returns) and warnings are not errors; stdout kept in gtc_main.out
+    captured = capsys.readouterr()
+    gtc_main.out = captured.out
+    err = [x for x in captured.err.strip().splitlines() if x.startswith("gtc: ") and not x.startswith("gtc: warning: ")]
+    return rc, err
+
+
+TINY = SMALL.replace("duration = 0.3", "duration = 0.05").replace("Omega = [30.0]", "Omega = [20.0, 30.0]")
+
+
+def test_sweep_out_dot_and_a_folder_of_user_files_are_refused_up_front(tmp_path, monkeypatch, capsys):
+    from gtc.analysis import sweep as sweep_mod
+
+    f = write_sweep(tmp_path, TINY)
+    ran = []
+    monkeypatch.setattr(sweep_mod, "run_batch", lambda *a: ran.append(a))
+    monkeypatch.setattr(sweep_mod, "load_sweep", lambda *a: ran.append("load") or load_sweep(*a))
+    (tmp_path / "best.csv").write_text("my,own\n")
+    (tmp_path / "heatmap_k_omega.png").write_bytes(b"my figure")
+    before = tree(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    rc, err = gtc_main(capsys, "sweep", f, "--out", ".", "--serial")
+    assert rc == 2 and err == ["gtc: error: --out: expected a results folder of its own, got '.', which is the working "
+                               "directory; give a new or empty folder, e.g. out/run1"]
+    for name in ("notes.txt", "best.csv"):
+        d = tmp_path / f"with-{name}"
+        d.mkdir()
+        (d / name).write_text("mine")
+        before[f"with-{name}/{name}"] = tree(d)[name]
+        for extra in ([], ["--resume"]):
+            rc, err = gtc_main(capsys, "sweep", f, "--out", d, "--serial", *extra)
+            assert rc == 2 and err == [f"gtc: error: --out: '{d}' holds files gtc did not write ({name}); gtc replaces only "
+                                       "its own results folders: give a new or empty folder, or move those files away"]
+    assert tree(tmp_path) == before and ran == []  # nothing changed, nothing loaded or run
+
+
+def test_a_sweep_folder_lists_its_files_and_rewrites_only_them(tmp_path, capsys):
+    from gtc._results_dir import MANIFEST, foreign_files, read_manifest
+
+    f = write_sweep(tmp_path, TINY)
+    out = tmp_path / "o"
+    assert gtc_main(capsys, "sweep", f, "--out", out, "--serial") == (0, [])
+    manifest = read_manifest(out)
+    assert manifest["kind"] == "sweep" and foreign_files(out) == []
+    assert {e["name"] for e in manifest["files"]} == {"results", "best.csv", "heatmap_k_omega.png", "stability_gamma.png",
+                                                      "error_distribution.png"}
+    assert manifest["identity"] == load_sweep(f).identity
+    first = tree(out)
+    # a second run needs --resume; resumed, gtc rewrites its own table and plots, atomically
+    rc, err = gtc_main(capsys, "sweep", f, "--out", out, "--serial")
+    assert rc == 2 and err == [f"gtc: error: --out: '{out}' already holds the results of a sweep; use --resume to continue it, "
+                               "or give a new or empty folder"]
+    assert gtc_main(capsys, "sweep", f, "--out", out, "--serial", "--resume") == (0, [])
+    assert tree(out).keys() == first.keys() and not [p for p in out.rglob("*gtc-partial*")]
+    # a user's file that appears among them is not gtc's: the next --resume is refused, the file kept
+    (out / "notes.txt").write_text("mine")
+    rc, err = gtc_main(capsys, "sweep", f, "--out", out, "--serial", "--resume")
+    assert rc == 2 and "holds files gtc did not write (notes.txt)" in err[0]
+    assert (out / "notes.txt").read_text() == "mine" and MANIFEST in tree(out)
+
+
+def test_resume_accepts_only_a_gtc_sweep_folder(tmp_path, capsys):
+    f = write_sweep(tmp_path, TINY)
+    (tmp_path / "empty").mkdir()
+    run = tmp_path / "run"
+    rows = run_sweep(load_sweep(f), tmp_path / "o", serial=True, progress=False)["rows"]
+    assert len(rows) == 12
+    # a result folder of gtc simulate is not a sweep folder
+    assert gtc_main(capsys, "simulate", ROOT / "examples" / "lwr_tracking.toml", "--duration", "0.02", "--out", run)[0] == 0
+    for target, message in (
+        (tmp_path / "none", f"--resume: expected a gtc sweep folder to continue, got '{tmp_path / 'none'}', which does not exist; "
+                            "run without --resume to start one there"),
+        (tmp_path / "empty", f"--resume: expected a gtc sweep folder to continue, got '{tmp_path / 'empty'}', an empty folder; "
+                             "run without --resume to start one there"),
+        (run, f"--out: '{run}' is a gtc result folder, not a sweep folder: give a new or empty folder"),
+    ):
+        rc, err = gtc_main(capsys, "sweep", f, "--out", target, "--serial", "--resume")
+        assert rc == 2 and err == [f"gtc: error: {message}"]
+    assert not (tmp_path / "none").exists() and not any((tmp_path / "empty").iterdir())
+
+
+# a point is the base scenario, the duration and its parameters -----------------------------
+
+
+def test_resume_into_another_sweeps_folder_is_refused_and_never_reports_its_numbers(tmp_path, capsys):
+    f = write_sweep(tmp_path, TINY)
+    out = tmp_path / "o"
+    assert gtc_main(capsys, "sweep", f, "--out", out, "--serial") == (0, [])
+    before = tree(out)
+    # the same grid on another duration, and on another base scenario
+    other_duration = write_sweep(tmp_path, TINY.replace("duration = 0.05", "duration = 0.04"), name="d.toml")
+    base2 = tmp_path / "base2.toml"
+    base2.write_text((ROOT / "examples" / "lwr_tracking.toml").read_text().replace("seed = 1", "seed = 2"))
+    other_base = tmp_path / "b.toml"
+    other_base.write_text(f.read_text().replace('base = "base.toml"', 'base = "base2.toml"'))
+    a, b, c = load_sweep(f), load_sweep(other_duration), load_sweep(other_base)
+    assert a.points == b.points == c.points  # the same parameters ...
+    ids = [{s.point_id(p) for p in s.points} for s in (a, b, c)]
+    assert not (ids[0] & ids[1]) and not (ids[0] & ids[2])  # ... are other points
+    for other, message in ((other_duration, "duration 0.05; this one: base_sha256 .*, duration 0.04"),
+                           (other_base, r"base_sha256 \w+, duration 0.05; this one: base_sha256 \w+, duration 0.05")):
+        rc, err = gtc_main(capsys, "sweep", other, "--out", out, "--serial", "--resume")
+        assert rc == 2 and len(err) == 1, err
+        assert re.match(rf"gtc: error: --resume: '{re.escape(str(out))}' holds the results of another sweep \(.*{message}\)", err[0]), err[0]
+    assert tree(out) == before
+    # the API filters by id too: rows of other points in the folder are not this sweep's rows
+    res = run_sweep(a, out, resume=True, serial=True, progress=False)
+    assert res["computed"] == 0 and {r["id"] for r in res["rows"]} == ids[0]
+
+
+def test_best_lines_and_table_carry_every_swept_parameter(tmp_path, capsys):
+    import csv
+
+    f = write_sweep(tmp_path, SMALL.replace("duration = 0.3", "duration = 0.05").replace("[random]", "H_scale = [1.0, 1.2]\n[random]"))
+    spec = load_sweep(f)
+    assert spec.swept() == ("k", "Omega", "H_scale", "mass_scale")
+    rows = run_sweep(spec, tmp_path / "o", serial=True, progress=False)["rows"]
+    from gtc.analysis.sweep import best_table
+
+    lines, table = best_table(spec, rows)
+    header, *body = list(csv.reader(table.splitlines()))
+    assert header == ["metric", "value", "k", "Omega", "H_scale", "mass_scale"]
+    assert all(len(r) == 6 for r in body) and all("mass_scale = " in line and "H_scale = " in line for line in lines)
+    # an adaptive sweep: adaptation_scale is in the table (it was dropped)
+    (tmp_path / "payload.toml").write_text((ROOT / "examples" / "lwr_payload_adaptive.toml").read_text())
+    g = tmp_path / "a.toml"
+    g.write_text('base = "payload.toml"\nduration = 0.03\n[grid]\nadaptation_scale = [0.5, 2.0]\n')
+    assert gtc_main(capsys, "sweep", g, "--out", tmp_path / "a", "--serial") == (0, [])
+    out = gtc_main.out
+    assert "best rms_q_err: " in out and " at adaptation_scale = " in out
+    header, *body = list(csv.reader((tmp_path / "a" / "best.csv").read_text().splitlines()))
+    assert header == ["metric", "value", "adaptation_scale"] and {r[2] for r in body} <= {"0.5", "2.0"} and body
+
+
+def test_torque_rate_points_are_checked_at_load_on_the_elastic_plant(tmp_path, capsys):
+    (tmp_path / "base.toml").write_text((ROOT / "examples" / "lwr_elastic.toml").read_text())
+    f = tmp_path / "e.toml"
+    # 1500 Hz at dt = 1 ms: torque_rate * dt = 1.5 (not whole); 500 Hz: 0.5 (below one torque step per tick)
+    for rate, ratio in (("1500.0", "1.5"), ("500.0", "0.5")):
+        f.write_text(f'base = "base.toml"\nduration = 0.02\n[grid]\ntorque_rate = [3000.0, {rate}]\nk = [0.0]\n')
+        with pytest.raises(SweepFileError, match=rf"point 2 of 2 \(torque_rate = {rate[:-2]}, k = 0\): torque_rate: expected a rate whose "
+                                                 rf"period divides the control period dt = 0.001 s .*\(torque_rate \* dt = {ratio}\)"):
+            load_sweep(f)
+        rc, err = gtc_main(capsys, "sweep", f, "--out", tmp_path / "o", "--serial")
+        assert rc == 2 and len(err) == 1 and "torque_rate * dt" in err[0] and not (tmp_path / "o").exists()
+    f.write_text('base = "base.toml"\nduration = 0.02\n[grid]\ntorque_rate = [1000.0, 3000.0]\nk = [0.0]\n')
+    rows = run_sweep(load_sweep(f), tmp_path / "ok", serial=True, progress=False)["rows"]
+    assert [r["error"] for r in rows] == ["", ""]

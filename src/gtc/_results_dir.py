@@ -30,9 +30,40 @@ one's folder stays, complete. A run that fails before the swap leaves DIR as
 it was and removes its staging folder (a process killed while writing leaves
 its .DIR.gtc-partial-XXXX behind, safe to remove).
 
-The sweep writer, which fills its folder part by part, uses `check_writable`,
-`foreign_files` and `write_manifest` directly; a file added to a finished
-results folder later (e.g. a replay page) is listed with `register`.
+Folders filled part by part (gtc sweep --out): `open_parts_folder` creates or
+reopens one with the same refusals, before any work. Its manifest also lists
+the name patterns of the parts gtc streams into it (results/part-*.parquet)
+and an identity (what the parts were computed from): a new run needs a new
+or empty folder (or one holding only its manifest); `resume=True` accepts only
+a gtc folder of the same kind and identity. Files written into such a folder
+later (a table, the plots) go through `write_into`: each is written beside its
+name and renamed over it (atomic), only if it is absent or listed in the
+manifest, and is then listed. Temporary files of these writes
+(.NAME.gtc-partial-XXXXXXXX) count as gtc's own, so a killed run does not
+lock its folder.
+
+Single files (a replay page, and the files of the next tools: an identified
+URDF, an excitation scenario) go through `write_file`; `check_file_writable` is
+its preflight. gtc knows a file is its own by a marker line that it writes
+into each of them near the top, `file_marker(kind)`: "gtc-file: KIND (...)",
+in the format's own comment (<!-- --> in HTML and XML, # in TOML), within the
+first MARKER_BYTES bytes. A path is written when:
+
+- it does not exist: it is created (and the folders above it);
+- it is a regular file carrying the marker of the same kind: it is replaced
+  atomically (written beside it, then one rename);
+- anything else is refused with ResultsDirError naming the option: a file
+  without the marker (a user's, or another gtc output such as results.npz,
+  which carries no marker), a file of another kind, a folder, a symbolic link,
+  a path below a file, or a place gtc cannot write. A folder is never a file
+  target.
+
+A file written into a gtc results folder (one with a manifest, e.g. the replay
+page of `gtc replay RUN`) is listed in its manifest, so that the folder stays
+gtc's and is replaced whole later.
+
+The ResultsDirError messages are one line each and start with the name of the
+option or argument given (`name`).
 """
 
 from __future__ import annotations
@@ -40,8 +71,10 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import errno
+import fnmatch
 import json
 import os
+import re
 import secrets
 import shutil
 import sys
@@ -52,6 +85,10 @@ from typing import Iterator, Optional
 MANIFEST = "gtc-manifest.json"
 FORMAT = "gtc-results-folder"
 _SHOWN = 5  # foreign files named in an error
+MARKER = "gtc-file"
+MARKER_BYTES = 4096  # the marker is looked for in this many bytes at the start of a file
+# the temporary file of an atomic write, beside its target: .NAME.gtc-partial-XXXXXXXX
+_TEMP = re.compile(r"(^|.*/)\.[^/]+\.gtc-partial-[0-9a-f]{8}$")
 
 
 class ResultsDirError(ValueError):
@@ -100,9 +137,31 @@ def write_manifest(directory, kind: str) -> Path:
     files = [{"name": name, "kind": k} for name, k in _entries(directory).items()
              if name != MANIFEST and k in ("file", "dir")]  # gtc writes no links
     data = {"format": FORMAT, "kind": kind, "gtc_version": _version(), "files": files}
-    path = directory / MANIFEST
-    path.write_text(json.dumps(data, indent=1) + "\n")
+    old = read_manifest(directory)
+    for key in ("patterns", "identity"):  # a parts folder's own entries stay
+        if old is not None and key in old:
+            data[key] = old[key]
+    return _write_manifest_data(directory, data)
+
+
+def _write_manifest_data(directory: Path, data: dict) -> Path:
+    """The manifest, replaced atomically (a reader finds the old one or the new one)."""
+    path = Path(directory) / MANIFEST
+    _replace_bytes(path, (json.dumps(data, indent=1) + "\n").encode())
     return path
+
+
+def _replace_bytes(path: Path, data: bytes) -> None:
+    """Write `data` to a temporary file beside `path`, then rename it over `path`."""
+    tmp = path.parent / f".{path.name}.gtc-partial-{secrets.token_hex(4)}"
+    try:
+        with open(tmp, "xb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
 
 
 def register(directory, *names: str) -> Path:
@@ -119,8 +178,7 @@ def register(directory, *names: str) -> Path:
             raise ResultsDirError(f"names: expected files in '{directory}', got {name!r}")
         if name not in listed:
             manifest["files"].append({"name": name, "kind": entries[name]})
-    (directory / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
-    return directory / MANIFEST
+    return _write_manifest_data(directory, manifest)
 
 
 def foreign_files(directory) -> list:
@@ -132,9 +190,17 @@ def foreign_files(directory) -> list:
     entries = _entries(directory)
     manifest = read_manifest(directory)
     own = {} if manifest is None else {f.get("name"): f.get("kind") for f in manifest["files"] if isinstance(f, dict)}
-    if manifest is not None:
-        own[MANIFEST] = "file"
-    return [name for name, k in entries.items() if own.get(name) != k]
+    if manifest is None:
+        return list(entries)
+    own[MANIFEST] = "file"
+    patterns = [p for p in manifest.get("patterns", ()) if isinstance(p, str)]
+
+    def mine(name, k):
+        if own.get(name) == k:
+            return True
+        return k == "file" and (bool(_TEMP.match(name)) or any(fnmatch.fnmatchcase(name, p) for p in patterns))
+
+    return [name for name, k in entries.items() if not mine(name, k)]
 
 
 def _refusal(name: str, target: Path, foreign: list) -> ResultsDirError:
@@ -152,11 +218,30 @@ def check_writable(directory, name: str = "out") -> Path:
     """Refuse (ResultsDirError, one line naming `name` and the folder) a results
     folder that gtc could not write or would have to delete a user's file for
     (see the module docstring); return its absolute path. Creates nothing."""
+    target = _folder_target(directory, name)
+    if target.is_dir():
+        foreign = foreign_files(target)
+        if foreign:
+            raise _refusal(name, target, foreign)
+        if not os.access(target, os.W_OK | os.X_OK):
+            raise ResultsDirError(f"{name}: '{target}' is not writable")
+    _check_parent(target, name)
+    return target
+
+
+def _absolute(path, name: str, what: str) -> Path:
+    """The absolute path (its last part not resolved: a link stays a link)."""
     try:
-        target = Path(os.path.abspath(os.fspath(directory)))
-        target = target.parent.resolve() / target.name if target.name else target.resolve()
+        target = Path(os.path.abspath(os.fspath(path)))
+        return target.parent.resolve() / target.name if target.name else target.resolve()
     except (TypeError, OSError, RuntimeError) as e:
-        raise ResultsDirError(f"{name}: expected a folder path, got {directory!r} ({e})") from None
+        raise ResultsDirError(f"{name}: expected a {what} path, got {path!r} ({e})") from None
+
+
+def _folder_target(directory, name: str) -> Path:
+    """The folder's absolute path; refused: the working directory or a folder above
+    it, a symbolic link, a file."""
+    target = _absolute(directory, name, "folder")
     cwd = Path.cwd().resolve()
     if target == cwd or target in cwd.parents:
         what = "the working directory" if target == cwd else f"a folder that contains the working directory {cwd}"
@@ -166,13 +251,12 @@ def check_writable(directory, name: str = "out") -> Path:
         raise ResultsDirError(f"{name}: '{target}' is a symbolic link: give the folder it points to, or a new one")
     if target.exists() and not target.is_dir():
         raise ResultsDirError(f"{name}: '{target}' is a file, not a folder")
-    if target.is_dir():
-        foreign = foreign_files(target)
-        if foreign:
-            raise _refusal(name, target, foreign)
-        if not os.access(target, os.W_OK | os.X_OK):
-            raise ResultsDirError(f"{name}: '{target}' is not writable")
-    # the staging folder goes into the parent (or the nearest folder that exists)
+    return target
+
+
+def _check_parent(target: Path, name: str) -> Path:
+    """The nearest existing folder above `target` (created into later): refused if
+    it is a file or gtc cannot create an entry in it. Creates nothing that stays."""
     base = target.parent
     while not base.exists() and base != base.parent:
         base = base.parent
@@ -182,7 +266,162 @@ def check_writable(directory, name: str = "out") -> Path:
         os.rmdir(tempfile.mkdtemp(prefix=".gtc-probe-", dir=base))
     except OSError as e:
         raise ResultsDirError(f"{name}: cannot write '{target}': '{base}' is not writable ({e.strerror})") from None
+    return base
+
+
+# folders filled part by part (gtc sweep) --------------------------------------------
+
+
+def check_parts_folder(directory, kind: str, *, resume: bool = False, identity=None, name: str = "out",
+                       resume_name: str = "resume", what: str = "results") -> Path:
+    """The preflight of `open_parts_folder` (same arguments); creates nothing."""
+    target = _folder_target(directory, name)
+    if not target.is_dir():
+        if resume:
+            raise ResultsDirError(f"{resume_name}: expected a gtc {kind} folder to continue, got '{target}', which does "
+                                  f"not exist; run without {resume_name} to start one there")
+        _check_parent(target, name)
+        return target
+    foreign = foreign_files(target)
+    if foreign:
+        raise _refusal(name, target, foreign)
+    manifest = read_manifest(target)
+    entries = [e for e in _entries(target) if e != MANIFEST]
+    if manifest is None:  # an empty folder (no manifest: anything else is foreign)
+        if resume:
+            raise ResultsDirError(f"{resume_name}: expected a gtc {kind} folder to continue, got '{target}', an empty "
+                                  f"folder; run without {resume_name} to start one there")
+    elif manifest.get("kind") != kind:
+        raise ResultsDirError(f"{name}: '{target}' is a gtc {manifest.get('kind')} folder, not a {kind} folder: "
+                              "give a new or empty folder")
+    elif resume and identity is not None and manifest.get("identity") != identity:
+        raise ResultsDirError(f"{resume_name}: '{target}' holds the {what} of another {kind} "
+                              f"({_identity_text(manifest.get('identity'))}; this one: {_identity_text(identity)}); "
+                              f"give a new or empty folder, or this {kind}'s own")
+    elif not resume and entries:
+        raise ResultsDirError(f"{name}: '{target}' already holds the {what} of a {kind}; use {resume_name} to continue it, "
+                              "or give a new or empty folder")
+    if not os.access(target, os.W_OK | os.X_OK):
+        raise ResultsDirError(f"{name}: '{target}' is not writable")
     return target
+
+
+def _identity_text(identity) -> str:
+    if not isinstance(identity, dict):
+        return "no identity recorded"
+    return ", ".join(f"{k} {v}" for k, v in identity.items())
+
+
+def open_parts_folder(directory, kind: str, *, patterns=(), resume: bool = False, identity=None, name: str = "out",
+                      resume_name: str = "resume", what: str = "results") -> Path:
+    """Create (or, with resume=True, reopen) a folder that gtc fills part by part
+    (module docstring); `patterns`: the names (fnmatch, relative) of the parts it
+    streams in; `identity`: a JSON-able value that a resumed folder must match.
+    Returns its absolute path."""
+    target = check_parts_folder(directory, kind, resume=resume, identity=identity, name=name,
+                                resume_name=resume_name, what=what)
+    target.mkdir(parents=True, exist_ok=True)
+    manifest = read_manifest(target)
+    if manifest is None:
+        manifest = {"format": FORMAT, "kind": kind, "gtc_version": _version(), "files": []}
+    manifest.update(patterns=sorted(set(manifest.get("patterns", [])) | set(patterns)), identity=identity)
+    _write_manifest_data(target, manifest)
+    return target
+
+
+def write_into(directory, relname: str, data: bytes, *, name: str = "out") -> Path:
+    """Write one file (`relname`, relative) into the gtc folder `directory`:
+    refused (ResultsDirError) unless it is absent or listed in the manifest;
+    replaced atomically, then listed. Returns its path."""
+    directory = Path(directory)
+    path = directory / relname
+    with _locked(directory):
+        manifest = read_manifest(directory)
+        if manifest is None:
+            raise ResultsDirError(f"{name}: '{directory}' is not a gtc results folder (no {MANIFEST})")
+        listed = {f.get("name"): f.get("kind") for f in manifest["files"] if isinstance(f, dict)}
+        if os.path.lexists(path) and (listed.get(relname) != "file" or path.is_symlink() or not path.is_file()):
+            raise _refusal(name, directory, [relname])
+        path.parent.mkdir(parents=True, exist_ok=True)
+        _replace_bytes(path, data)
+        if relname not in listed:
+            manifest["files"].append({"name": relname, "kind": "file"})
+            _write_manifest_data(directory, manifest)
+    return path
+
+
+# single files ------------------------------------------------------------------------
+
+
+def file_marker(kind: str) -> str:
+    """The marker line gtc writes near the top of each of its single files
+    (in the format's comment syntax): how gtc knows later that it may replace it."""
+    if not re.fullmatch(r"[a-z][a-z0-9-]*", kind):
+        raise ValueError(f"kind: expected a lowercase word, got {kind!r}")
+    return (f"{MARKER}: {kind} (written by gtc {_version()}; gtc replaces this file only while this line is in it)")
+
+
+_MARKER_RE = re.compile(rb"gtc-file: ([a-z][a-z0-9-]*) \(written by gtc ")
+
+
+def file_kind(path) -> Optional[str]:
+    """The kind in a gtc file's marker, or None for a file without one (or unreadable)."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(MARKER_BYTES)
+    except OSError:
+        return None
+    m = _MARKER_RE.search(head)
+    return m.group(1).decode() if m else None
+
+
+def check_file_writable(path, kind: str, name: str = "path") -> Path:
+    """Refuse (ResultsDirError, one line naming `name`) a single-file target that
+    gtc must not write (module docstring); return its absolute path. Creates nothing."""
+    target = _absolute(path, name, "file")
+    if os.fspath(path) in ("", ".") or target.is_dir() and not target.is_symlink():
+        what = "the working directory" if target == Path.cwd().resolve() else "a folder"
+        raise ResultsDirError(f"{name}: expected a file, got '{path}', which is {what}; give a file name, e.g. "
+                              f"{Path(path) / ('replay.html' if kind == 'replay' else 'out.' + kind)}")
+    if target.is_symlink():
+        raise ResultsDirError(f"{name}: '{target}' is a symbolic link: give the file it points to, or a new one")
+    if os.path.lexists(target):
+        if not target.is_file():
+            raise ResultsDirError(f"{name}: '{target}' is not a regular file")
+        found = file_kind(target)
+        if found is None:
+            raise ResultsDirError(f"{name}: '{target}' is a file gtc did not write (no '{MARKER}' marker); gtc replaces only "
+                                  "its own files: give a new name, or move that file away")
+        if found != kind:
+            raise ResultsDirError(f"{name}: '{target}' is a gtc {found} file, not a {kind} file: give another name")
+        if not os.access(target.parent, os.W_OK | os.X_OK):
+            raise ResultsDirError(f"{name}: cannot write '{target}': '{target.parent}' is not writable")
+        return target
+    _check_parent(target, name)
+    return target
+
+
+def write_file(path, data, kind: str, name: str = "path") -> Path:
+    """Write one of gtc's single files (module docstring): `data` (str, written
+    as UTF-8, or bytes) must carry file_marker(kind) in its first MARKER_BYTES
+    bytes; refused (ResultsDirError) as check_file_writable refuses; replaced
+    atomically; listed in the manifest when its folder is a gtc results folder.
+    Returns the path."""
+    raw = data.encode("utf-8") if isinstance(data, str) else bytes(data)
+    m = _MARKER_RE.search(raw[:MARKER_BYTES])
+    if m is None or m.group(1).decode() != kind:
+        raise ValueError(f"data: expected the marker file_marker({kind!r}) in its first {MARKER_BYTES} bytes")
+    target = check_file_writable(path, kind, name)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with _locked(target.parent):
+            target = check_file_writable(target, kind, name)  # again: a file may have appeared meanwhile
+            _replace_bytes(target, raw)
+            if read_manifest(target.parent) is not None:
+                register(target.parent, target.name)
+    except OSError as e:
+        raise ResultsDirError(f"{name}: cannot write '{target}': {e.strerror or e}") from None
+    return Path(path)
 
 
 # the swap --------------------------------------------------------------------------

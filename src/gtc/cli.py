@@ -293,6 +293,10 @@ def _simulate(args) -> int:
     # refuse a target folder or a run size that cannot work before computing anything
     check_writable(args.out, "--out")
     check_memory(scenario)
+    if args.replay:  # the page's size, before the run
+        from .viz.replay import check_page
+
+        check_page(scenario.duration, scenario.robot.nv, args.fps, "--fps")
     print(f"gtc simulate: {scenario.name}, {scenario.duration:g} s at {1 / scenario.dt:g} Hz", flush=True)
     if not isinstance(scenario.controller, TaskGTC):
         # the limits at the control ticks (at most 10^5 of them, evenly spread, on a long run)
@@ -323,21 +327,33 @@ def _simulate(args) -> int:
 def _replay(args) -> int:
     from pathlib import Path
 
-    from ._results_dir import register
+    from ._results_dir import ResultsDirError, check_file_writable, read_manifest
     from .simulation.scenario import Result
     from .viz.replay import write_replay
 
-    if not (Path(args.result_dir) / "results.npz").is_file():
+    folder = Path(args.result_dir)
+    if not (folder / "results.npz").is_file():
         raise ValueError(f"RESULT_DIR: expected a folder written by Result.save (with results.npz), got {args.result_dir}")
-    result = Result.load(args.result_dir)
+    # every target checked before anything is loaded or drawn
     inside = args.o is None
-    out = Path(args.result_dir) / "replay.html" if inside else Path(args.o)
+    if inside:  # into the results folder: only a gtc one, which then lists the page
+        if read_manifest(folder) is None:
+            raise ResultsDirError(f"RESULT_DIR: '{folder}' is not a gtc results folder (no gtc-manifest.json): the page "
+                                  "is not written into it; give -o FILE")
+        out, name = folder / "replay.html", "RESULT_DIR"
+    else:
+        out, name = Path(args.o), "-o"
+    check_file_writable(out, "replay", name)
+    result = Result.load(folder)
+    if not (np.isfinite(args.fps) and args.fps > 0):
+        raise ValueError(f"--fps: expected a finite value > 0 [1/s], got {args.fps}")
+    from .viz.replay import check_page_size
+
+    check_page_size([result], args.fps, name="--fps")
     try:
-        page = write_replay(result, out, title=args.title, fps=args.fps)
+        page = write_replay(result, out, title=args.title, fps=args.fps, name=name)
     except ImportError as e:
         raise SystemExit(f"gtc: error: {e}") from None
-    if inside:  # the results folder lists it, so a later --out there still replaces it
-        register(args.result_dir, "replay.html")
     print(f"gtc replay: {result.name}, {result.t.size} ticks -> {page} ({page.stat().st_size / 1e6:.1f} MB)")
     return 0
 
@@ -391,7 +407,8 @@ def _sweep(args) -> int:
     import shlex
     from pathlib import Path
 
-    from .analysis.sweep import SweepInterrupted, best_points, load_sweep, plots, run_sweep
+    from ._results_dir import write_into
+    from .analysis.sweep import SweepInterrupted, best_table, check_out, load_sweep, plots, run_sweep
 
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers: expected a whole number >= 1 (LocalCluster worker processes), got {args.workers}")
@@ -399,13 +416,17 @@ def _sweep(args) -> int:
         raise ValueError(f"--workers: sets the LocalCluster's size; not with {'--scheduler' if args.scheduler else '--serial'}")
     if args.scheduler and args.serial:
         raise ValueError("--serial: runs in this process; not with --scheduler")
+    # the folder first (before the points are checked), then again with the sweep's identity
+    check_out(args.out, resume=args.resume, name="--out")
     spec = load_sweep(args.sweep)
+    check_out(args.out, spec, resume=args.resume, name="--out")
     print(f"gtc sweep: {spec.name}, {len(spec.points)} points in batches of {spec.batch}", flush=True)
     client = None
     if args.scheduler:
         client = _connect(args.scheduler)
     try:
-        res = run_sweep(spec, args.out, client=client, workers=args.workers, resume=args.resume, serial=args.serial)
+        res = run_sweep(spec, args.out, client=client, workers=args.workers, resume=args.resume, serial=args.serial,
+                        _name="--out")
     except SweepInterrupted as e:
         again = ["gtc", "sweep", args.sweep, "--out", args.out, "--resume"]
         again += ["--scheduler", args.scheduler] if args.scheduler else []
@@ -425,12 +446,12 @@ def _sweep(args) -> int:
         print(f"  an invalid point, e.g.: {first['error']}")
     print(f"  {res['computed']} rollouts in {res['elapsed']:.1f} s ({res['computed'] / max(res['elapsed'], 1e-9):.1f}/s); "
           f"{len(rows)} points in {out / 'results'}; {len(bad)} diverged or invalid")
-    lines = ["metric,value," + ",".join(["k", "Omega", "H_scale", "alpha"])]
-    for m, r in best_points(rows):
-        print(f"  best {m}: {r[m]:.4g} at " + ", ".join(f"{p} = {r[p]:g}" for p in ("k", "Omega", "H_scale", "alpha", "mass_scale", "friction_scale") if r[p] == r[p]))
-        lines.append(f"{m},{r[m]}," + ",".join(str(r[p]) for p in ("k", "Omega", "H_scale", "alpha")))
-    (out / "best.csv").write_text("\n".join(lines) + "\n")
-    for f in plots(rows, out):
+    lines, table = best_table(spec, rows)
+    for line in lines:
+        print("  " + line)
+    # gtc's own files in its sweep folder: atomic, listed in its manifest
+    write_into(out, "best.csv", table.encode(), name="--out")
+    for f in plots(rows, out, name="--out"):
         print(f"  wrote {out / f}")
     return 0
 
@@ -503,10 +524,13 @@ def main(argv=None) -> int:
 
     p = sub.add_parser("sweep", help="a grid / random sweep of rollouts on Dask (LocalCluster or --scheduler)")
     p.add_argument("sweep", help="sweep file (TOML; see gtc.analysis.sweep)")
-    p.add_argument("--out", default="sweep-out", help="output folder (default: sweep-out)")
+    p.add_argument("--out", default="sweep-out",
+                   help="output folder (default: sweep-out): a new or empty folder, given a gtc-manifest.json; a folder "
+                        "holding any other file, the working directory, or a sweep folder without --resume is refused")
     p.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://127.0.0.1:8786")
     p.add_argument("--workers", type=int, help="LocalCluster worker processes (default: one per core)")
-    p.add_argument("--resume", action="store_true", help="skip points already in --out")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the gtc sweep folder --out (same base scenario and duration): skip its finished points")
     p.add_argument("--serial", action="store_true", help="no Dask: run in this process (for comparison)")
     p.set_defaults(func=_sweep)
 
@@ -522,7 +546,8 @@ def main(argv=None) -> int:
 
     p = sub.add_parser("replay", help="a self-contained 3D replay (HTML) of a saved result folder")
     p.add_argument("result_dir", metavar="RESULT_DIR", help="a folder written by gtc simulate / Result.save")
-    p.add_argument("-o", metavar="FILE", help="output page (default: RESULT_DIR/replay.html)")
+    p.add_argument("-o", metavar="FILE", help="output page (default: RESULT_DIR/replay.html, listed in its manifest); "
+                                              "created, or replaced if gtc wrote it; any other file is refused")
     p.add_argument("--title", help="title shown on the page (default: the run's name)")
     p.add_argument("--fps", type=float, default=30.0, help="frames per second of simulated time (default 30)")
     p.set_defaults(func=_replay)

@@ -63,6 +63,8 @@ from typing import Optional
 
 import numpy as np
 
+from .. import _results_dir
+
 CONTROLLER_PARAMS = ("k", "Omega", "H_scale", "alpha", "task_K_scale", "task_Omega", "adaptation_scale")
 PLANT_PARAMS = ("mass_scale", "inertia_scale", "payload_mass", "friction_scale", "q_noise_std",
                 "delay_ticks", "velocity_cutoff")
@@ -116,8 +118,22 @@ class SweepSpec:
     batch: int
     points: tuple  # of dicts
 
+    @property
+    def identity(self) -> dict:
+        """What every point shares besides its parameters: a hash of the base
+        scenario file's text and the duration (None: the base's). Recorded in the
+        sweep folder's manifest; --resume needs the same."""
+        return {"base_sha256": hashlib.sha256(self.base_text.encode()).hexdigest()[:16], "duration": self.duration}
+
     def point_id(self, p: dict) -> str:
-        return hashlib.sha1(json.dumps(p, sort_keys=True).encode()).hexdigest()[:16]
+        """The point's id: a hash of its parameters and of the sweep's identity
+        (a point of another base scenario or duration has another id)."""
+        key = {"identity": self.identity, "point": p}
+        return hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+
+    def swept(self) -> tuple:
+        """The parameters this sweep varies, in the order of PARAMS."""
+        return tuple(k for k in PARAMS if any(k in p for p in self.points))
 
 
 def _numbers(key, v):
@@ -213,7 +229,9 @@ def _check_points(spec: SweepSpec) -> None:
         _base_scenario(spec.base_text, spec.base_dir, spec.duration)
     except (ValueError, OSError) as e:
         raise SweepFileError(f"base: {e}") from None
-    plants_checked = set()
+    from ..simulation.scenario import _plant_core
+
+    plant_robots = {}
     for i, p in enumerate(spec.points):
         try:
             with warnings.catch_warnings():
@@ -222,9 +240,13 @@ def _check_points(spec: SweepSpec) -> None:
                 # the plant model is rebuilt (URDF) only once per kind of change: its checks
                 # (e.g. the payload's link) depend on the base, not on the values
                 kind = tuple(k for k in ("mass_scale", "inertia_scale", "payload_mass") if p.get(k, 0) > 0)
-                if kind not in plants_checked:
-                    sc.plant.plant_robot(sc.robot)
-                    plants_checked.add(kind)
+                if kind not in plant_robots:
+                    plant_robots[kind] = sc.plant.plant_robot(sc.robot)
+                # the plant core, built as the run builds it: its own checks (e.g. torque_rate * dt
+                # a whole number >= 1 on an elastic plant) at load, not at run time
+                if sc.plant.engine != "mujoco":
+                    q0 = sc.trajectory.sample(np.zeros(1))[0][0] if sc.q0 is None else np.asarray(sc.q0, dtype=float)
+                    _plant_core(sc, plant_robots[kind], q0)
         except (ValueError, RuntimeError) as e:
             raise SweepFileError(f"point {i + 1} of {len(spec.points)} ({_point_text(p)}): {e}") from None
 
@@ -433,28 +455,60 @@ def _check_workers(workers) -> None:
         raise ValueError(f"workers: expected a whole number >= 1 (LocalCluster worker processes), got {workers!r}")
 
 
+# the files a sweep streams into its folder (gtc._results_dir: parts folders)
+PART_PATTERNS = ("results/part-*.parquet", "results/.part-*.parquet.tmp")
+
+
+def _option_names(name: str) -> tuple:
+    return (name, "--resume") if name.startswith("--") else (name, "resume=True")
+
+
+def check_out(out, spec: Optional[SweepSpec] = None, *, resume: bool = False, name: str = "out") -> Path:
+    """Refuse (ResultsDirError, a ValueError naming `name`) a sweep folder gtc must
+    not write, before anything runs: the working directory, a file, a folder
+    holding files gtc did not write, a folder of another kind, an unwritable
+    place; without resume a folder that holds results already, with resume
+    anything but a gtc sweep folder (of `spec`'s identity when given). Creates nothing."""
+    out_name, resume_name = _option_names(name)
+    return _results_dir.check_parts_folder(out, "sweep", resume=resume, identity=None if spec is None else spec.identity,
+                                           name=out_name, resume_name=resume_name, what="results")
+
+
+def open_out(out, spec: SweepSpec, *, resume: bool = False, name: str = "out") -> Path:
+    """check_out, then create or reopen the sweep folder with its manifest; its path."""
+    out_name, resume_name = _option_names(name)
+    return _results_dir.open_parts_folder(out, "sweep", patterns=PART_PATTERNS, resume=resume, identity=spec.identity,
+                                          name=out_name, resume_name=resume_name, what="results")
+
+
 def run_sweep(spec: SweepSpec, out, *, client=None, workers: Optional[int] = None, resume: bool = False,
-              progress=True, serial: bool = False) -> dict:
+              progress=True, serial: bool = False, _name: str = "out") -> dict:
     """Run every point not done yet; rows stream to out/results/. Returns
     {'rows': all rows, 'computed': how many this call ran, 'elapsed': s}.
 
     workers: LocalCluster worker processes (default: one per core), only when
     neither `client` nor `serial` is given. Ctrl-C raises SweepInterrupted (a
-    KeyboardInterrupt) after closing the cluster: finished points stay saved."""
+    KeyboardInterrupt) after closing the cluster: finished points stay saved.
+
+    out: a new or empty folder (given a manifest, gtc-manifest.json: see
+    gtc._results_dir), or with resume=True a gtc sweep folder of the same base
+    scenario and duration (SweepSpec.identity); anything else is refused before
+    a point runs (check_out). The rows returned are this spec's points only."""
     _check_workers(workers)
     if workers is not None and (client is not None or serial):
         raise ValueError("workers: sets the LocalCluster's size; not with a client or serial=True")
     if client is not None and serial:
         raise ValueError("serial: runs in this process; not with a client")
-    out = Path(out)
+    out = open_out(out, spec, resume=resume, name=_name)
     results = out / "results"
-    if results.exists() and not resume and any(results.glob("part-*.parquet")):
-        raise ValueError(f"out: {results} already holds results; use --resume to continue, or another folder")
-    results.mkdir(parents=True, exist_ok=True)
+    if not results.is_dir():
+        results.mkdir()
+        _results_dir.register(out, "results")
     if resume:  # half-written parts of a killed run: gtc's own temporary files
         for f in results.glob(".part-*.parquet.tmp"):
             f.unlink()
-    done = {r["id"] for r in read_results(out)} if resume else set()
+    ids = {spec.point_id(p) for p in spec.points}
+    done = {r["id"] for r in read_results(out)} & ids if resume else set()
     todo = [p for p in spec.points if spec.point_id(p) not in done]
     batches = [todo[i : i + spec.batch] for i in range(0, len(todo), spec.batch)]
     t0 = time.perf_counter()
@@ -493,11 +547,13 @@ def run_sweep(spec: SweepSpec, out, *, client=None, workers: Optional[int] = Non
     except KeyboardInterrupt:
         if progress:
             print(file=sys.stderr)
-        saved = len({r["id"] for r in read_results(out)} & {spec.point_id(p) for p in spec.points})
+        saved = len({r["id"] for r in read_results(out)} & ids)
         raise SweepInterrupted(saved, len(spec.points), results) from None
     if progress:
         print(file=sys.stderr)
-    return {"rows": read_results(out), "computed": n_done, "elapsed": time.perf_counter() - t0}
+    # this sweep's points only (a folder resumed with more or fewer points holds others too)
+    rows = [r for r in read_results(out) if r["id"] in ids]
+    return {"rows": rows, "computed": n_done, "elapsed": time.perf_counter() - t0}
 
 
 def _run_on_dask(spec: SweepSpec, batches: list, client, workers: Optional[int]):
@@ -607,6 +663,18 @@ def _close_local_cluster(client, cluster) -> None:
             cluster.close()
 
 
+def best_table(spec: SweepSpec, rows: list) -> tuple:
+    """The best point per metric (best_points) with every swept parameter
+    (SweepSpec.swept): (lines to print, best.csv's text)."""
+    swept = spec.swept()
+    lines, csv = [], ["metric,value" + "".join("," + k for k in swept)]
+    for m, r in best_points(rows):
+        lines.append(f"best {m}: {r[m]:.4g} at " + (", ".join(f"{k} = {r[k]:g}" for k in swept if r[k] == r[k])
+                                                    or "the base scenario"))
+        csv.append(f"{m},{r[m]!r}" + "".join(f",{r[k]!r}" for k in swept))
+    return lines, "\n".join(csv) + "\n"
+
+
 def best_points(rows: list, metrics=("rms_q_err", "rms_qd_err", "max_q_err", "rms_position_err")) -> list:
     ok = [r for r in rows if not r["diverged"] and not r["error"]]
     out = []
@@ -618,7 +686,10 @@ def best_points(rows: list, metrics=("rms_q_err", "rms_qd_err", "max_q_err", "rm
     return out
 
 
-def plots(rows: list, out: Path) -> list:
+def plots(rows: list, out: Path, *, name: str = "out") -> list:
+    """The sweep's figures, written into the sweep folder `out` as gtc's own files
+    (gtc._results_dir.write_into: atomic, listed in its manifest; a file of that
+    name that gtc did not write is refused, naming `name`). Returns their names."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -643,8 +714,7 @@ def plots(rows: list, out: Path) -> list:
             a.set(xlabel="k (K = k H) [1/s]", ylabel="Omega [1/s]", title=f"log10 median {label}")
             fig.colorbar(im, ax=a)
         fig.tight_layout()
-        fig.savefig(out / "heatmap_k_omega.png", dpi=110)
-        plt.close(fig)
+        _save_figure(fig, out, "heatmap_k_omega.png", name)
         names.append("heatmap_k_omega.png")
     gam = [(r["k"] / r["Omega"], r["diverged"], r["certificate"]) for r in rows if np.isfinite(r["k"]) and np.isfinite(r["Omega"])]
     if gam:
@@ -657,8 +727,7 @@ def plots(rows: list, out: Path) -> list:
         ax.set(xlabel="gamma = K / (H Omega)", yticks=[0, 1], yticklabels=["ok", "diverged"], title="stability over gamma")
         ax.legend(fontsize="small")
         fig.tight_layout()
-        fig.savefig(out / "stability_gamma.png", dpi=110)
-        plt.close(fig)
+        _save_figure(fig, out, "stability_gamma.png", name)
         names.append("stability_gamma.png")
     if any(np.isfinite(r.get(p, math.nan)) for r in ok for p in PLANT_PARAMS):
         fig, ax = plt.subplots(figsize=(7, 3.5))
@@ -666,7 +735,19 @@ def plots(rows: list, out: Path) -> list:
         ax.hist(vals, bins=30)
         ax.set(xlabel="RMS ||q_err|| [rad]", ylabel="points", title="error distribution under plant uncertainty")
         fig.tight_layout()
-        fig.savefig(out / "error_distribution.png", dpi=110)
-        plt.close(fig)
+        _save_figure(fig, out, "error_distribution.png", name)
         names.append("error_distribution.png")
     return names
+
+
+def _save_figure(fig, out: Path, filename: str, name: str) -> None:
+    import io
+
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, dpi=110, format="png")
+    finally:
+        plt.close(fig)
+    _results_dir.write_into(out, filename, buf.getvalue(), name=name)

@@ -24,6 +24,17 @@ mesh inlined. What the page shows:
 The page also defines `window.gtcReplay` (`ready()`, `seek(t)`, `duration`)
 and reads `?t=SECONDS` (pause at that time), for tests and still frames.
 
+Size: every display frame adds a keyframe per animated node (about 130 bytes
+each: an arm of n joints has n + 1 nodes, its ghost as many again), so the
+page grows with fps times the run's duration. replay_html estimates the page
+before it computes anything and refuses (ValueError naming fps, with the
+number of frames it would need) a page above MAX_PAGE_BYTES (256 MB).
+
+Files: write_replay writes the page through gtc._results_dir.write_file: the
+page carries gtc's marker (a comment "gtc-file: replay ..." near its top), a
+new file is created, a page gtc wrote is replaced atomically, and any other
+file, a folder or an unwritable place is refused before the page is built.
+
 Geometry: the URDF's visual meshes where it has them (package:// paths
 resolved against the example-robot-data wheel and `package_dirs`),
 simplified to at most `max_triangles` per mesh (fast-simplification's
@@ -44,7 +55,11 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from .. import _results_dir
+
 LAYOUTS = ("side_by_side", "sequence")
+MAX_PAGE_BYTES = 256e6  # the largest replay page gtc writes [bytes] (its estimate, see page_size)
+_BYTES_PER_KEY = 130  # one animated node at one display frame (position + quaternion), measured on the LWR
 
 # colors of the runs (arm, ghost, arrows)
 _ARM_COLORS = (0xE8833A, 0x4C8BD6, 0x59A14F, 0xB07AA1)
@@ -341,6 +356,50 @@ def _display_ticks(t: np.ndarray, fps: float) -> np.ndarray:
     return np.where(np.abs(t[lo] - times) <= np.abs(t[hi] - times), lo, hi)
 
 
+def _frame_count(t: np.ndarray, fps: float) -> int:
+    """len(_display_ticks(t, fps)), without building it."""
+    if t.size == 0:
+        raise ValueError("result: expected a run with at least one tick, got none")
+    return int(math.ceil((float(t[-1]) + 0.5 / fps) * fps - 1e-9))
+
+
+def page_size(results: Sequence, fps: float, layout: str = "side_by_side") -> tuple:
+    """(display frames, estimated page size [bytes]) of a replay of `results`
+    (a list of Result) at `fps`: the animation's keyframes (module docstring)
+    plus 1 MB for the viewer; cheap (nothing is drawn)."""
+    frames = [_frame_count(np.asarray(r.t), fps) for r in results]
+    total = sum(frames) if layout == "sequence" else max(frames)
+    keys = 0
+    for r, n in zip(results, frames):
+        joints = np.shape(r.q)[1] + 1 if np.ndim(r.q) == 2 else 1
+        info = getattr(r, "replay_info", None) or {}
+        nodes = 2 * joints + 3 * (len(info.get("pushes", ())) + len(info.get("joint_torques", ()))) + 1
+        keys += (total if layout == "sequence" else n) * nodes
+    return total, 1e6 + _BYTES_PER_KEY * float(keys)
+
+
+def check_page(duration: float, nv: int, fps: float, name: str = "fps") -> None:
+    """The checks of replay_html's fps for a run not made yet (e.g. gtc simulate
+    --replay, before the run): fps finite and > 0, and the page of a run of
+    `duration` [s] on an arm of `nv` joints within MAX_PAGE_BYTES."""
+    if not (isinstance(fps, (int, float)) and np.isfinite(fps) and fps > 0):
+        raise ValueError(f"{name}: expected a finite value > 0 [1/s], got {fps}")
+    from types import SimpleNamespace
+
+    check_page_size([SimpleNamespace(t=np.array([0.0, float(duration)]), q=np.zeros((1, nv)))], float(fps),
+                     "side_by_side", name)
+
+
+def check_page_size(items: list, fps: float, layout: str = "side_by_side", name: str = "fps") -> None:
+    """Refuse (ValueError naming `name`) a replay of `items` (Results) at `fps`
+    whose page_size is above MAX_PAGE_BYTES, with the frames it would need."""
+    frames, size = page_size(items, fps, layout)
+    if size > MAX_PAGE_BYTES:
+        top = fps * (MAX_PAGE_BYTES - 1e6) / (size - 1e6)
+        raise ValueError(f"{name}: {fps:g} frames per second need {frames:,} display frames, a page of about {size / 1e6:,.0f} MB; "
+                         f"the limit is {MAX_PAGE_BYTES / 1e6:g} MB (gtc.viz.replay.MAX_PAGE_BYTES): give fps <= {top:.3g}")
+
+
 def _make_run(result, label, robot, fps, max_triangles, package_dirs) -> _Run:
     robot = replay_robot(result, robot)
     kin = _Kinematics(robot, max_triangles=max_triangles, package_dirs=package_dirs)
@@ -574,6 +633,7 @@ def replay_html(results, *, title: Optional[str] = None, labels: Optional[Sequen
     labels = [r.name for r in items] if labels is None else [str(x) for x in labels]
     if len(labels) != len(items):
         raise ValueError(f"labels: expected {len(items)} labels (one per result), got {len(labels)}")
+    check_page_size(items, float(fps), layout)  # before anything is drawn
     runs = [_make_run(r, l, robot, fps, max_triangles, package_dirs) for r, l in zip(items, labels)]
     reach = max(float(np.max(np.linalg.norm(r.world[:, :, :3, 3] - r.world[:1, :1, :3, 3], axis=-1))) for r in runs)
     with _visualizer(mc) as vis:
@@ -602,16 +662,22 @@ def replay_html(results, *, title: Optional[str] = None, labels: Optional[Sequen
               .replace("__DURATION__", repr(float(duration)))
               .replace("__FPS__", repr(float(fps))))
     page = page.replace("<title>MeshCat</title>", f"<title>{_html.escape(title or 'gtc replay')}</title>", 1)
-    return page.replace("</body>", script + "</body>", 1)
+    page = page.replace("</body>", script + "</body>", 1)
+    # gtc's marker near the top: gtc replaces this page later, and no file without it
+    marker = f"<!-- {_results_dir.file_marker('replay')} -->"
+    doctype = re.search(r"<!DOCTYPE html>", page[:1000], re.I)
+    return page[:doctype.end()] + "\n" + marker + page[doctype.end():] if doctype else marker + "\n" + page
 
 
-def write_replay(results, path, *, title: Optional[str] = None, layout: str = "side_by_side", **options) -> Path:
-    """Write replay_html(results, ...) to `path` (see replay_html for the options); returns the path."""
+def write_replay(results, path, *, title: Optional[str] = None, layout: str = "side_by_side", name: str = "path",
+                 **options) -> Path:
+    """Write replay_html(results, ...) to `path` (see replay_html for the options);
+    returns the path. A path gtc must not write (a file gtc did not write, a
+    folder, an unwritable place: gtc._results_dir.write_file) is refused with
+    ResultsDirError naming `name`, before the page is built."""
+    _results_dir.check_file_writable(path, "replay", name)
     page = replay_html(results, title=title, layout=layout, **options)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(page, encoding="utf-8")
-    return path
+    return _results_dir.write_file(path, page, "replay", name)
 
 
 @contextlib.contextmanager
