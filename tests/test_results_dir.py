@@ -599,3 +599,79 @@ def test_write_into_writes_only_absent_or_listed_files(tmp_path):
     with pytest.raises(ResultsDirError, match="is not a gtc results folder"):
         _results_dir.write_into(tmp_path, "best.csv", b"x")
     assert not (tmp_path / "best.csv").exists()
+
+
+# Result.load checks what it loads -------------------------------------------------------
+
+
+def _spoilt_copies(result, tmp_path) -> dict:
+    """A saved result spoilt in each way a folder can be: name -> (folder, the error's end)."""
+    import shutil
+    import zipfile
+
+    good = result.save(tmp_path / "good")
+    raw = (good / "results.npz").read_bytes()
+    fields = dict(np.load(good / "results.npz"))
+    cases = {}
+
+    def copy(name, npz=None, **changes):
+        d = tmp_path / name
+        shutil.copytree(good, d)
+        if npz is not None:
+            (d / "results.npz").write_bytes(npz)
+        if changes:
+            z = dict(fields)
+            for k, v in changes.items():
+                if v is None:
+                    del z[k]
+                else:
+                    z[k] = v
+            np.savez(d / "results.npz", **z)
+        return d
+
+    n = len(result.joint_names)
+    cases["empty"] = (copy("empty", b""), "is not a readable gtc result: the file is empty")
+    cases["truncated"] = (copy("truncated", raw[: len(raw) // 2]), "is not a readable gtc result: a truncated or damaged npz archive")
+    cases["cut short"] = (copy("short", raw[:100]), "is not a readable gtc result: a truncated or damaged npz archive")
+    cases["garbage"] = (copy("garbage", bytes(range(256)) * 4), "is not a readable gtc result: not an npz archive")
+    cases["pickle"] = (copy("pickle", q=np.array([{"a": 1}], dtype=object)), "a damaged entry (it holds a pickled object)")
+    cases["no joint_names"] = (copy("names", joint_names=None), "is not a complete gtc result: no joint_names")
+    cases["no q"] = (copy("noq", q=None), "is not a complete gtc result: no q")
+    cases["short q"] = (copy("shape", q=fields["q"][:-2]),
+                        f"q has shape ({result.t.size - 2}, {n}), expected ({result.t.size}, {n}) ({result.t.size} ticks in t, {n} columns)")
+    cases["q columns"] = (copy("cols", q=fields["q"][:, :2]), f"q has shape ({result.t.size}, 2), expected ({result.t.size}, {n})")
+    cases["V 2-D"] = (copy("v", V=fields["V"][:, None]), f"V has shape ({result.t.size}, 1), expected ({result.t.size},)")
+    cases["log_every 0"] = (copy("every", log_every=np.array(0)), "log_every = 0, expected a whole number >= 1")
+    cases["log_every list"] = (copy("every2", log_every=np.array([1, 2])), "log_every has shape (2,), expected a single value")
+    cases["text q"] = (copy("text", q=np.full(fields["q"].shape, "x")), "q is not an array of numbers")
+    cases["part of a group"] = (copy("group", x=np.zeros((result.t.size, 3))),
+                                "its task arrays are in part (no xd, x_des, xd_des, x_err, task_labels)")
+    d = copy("json")
+    (d / "replay.json").write_text('{"robot": ')
+    cases["broken replay.json"] = (d, f"'{d / 'replay.json'}' is not valid JSON (line 1, column 11: Expecting value)")
+    d = copy("urdf")
+    (d / "robot.urdf").unlink()
+    cases["no robot.urdf"] = (d, f"'{d / 'robot.urdf'}' cannot be read (replay.json needs it)")
+    d = copy("zip")
+    with zipfile.ZipFile(d / "results.npz", "w") as z:
+        z.writestr("notes.txt", "not numpy")
+    cases["a zip of text"] = (d, "entry 'notes.txt' is not a numpy array")
+    return cases
+
+
+def test_load_refuses_a_spoilt_result_with_one_line_naming_the_file(result, tmp_path, capsys):
+    from gtc import cli
+
+    for case, (folder, end) in _spoilt_copies(result, tmp_path).items():
+        with pytest.raises(ValueError) as e:
+            gtc.Result.load(folder)
+        msg = str(e.value)
+        assert type(e.value) is ValueError and "\n" not in msg, case
+        assert msg.startswith(f"directory: '{folder}") and end in msg, (case, msg)
+        for leak in ("allow_pickle", "BadZipFile:", "KeyError", "Expecting value: line"):
+            assert leak not in msg, (case, msg)
+        # the command line: one line, rc 2
+        assert cli.main(["replay", str(folder), "-o", str(tmp_path / "page.html")]) == 2, case
+        err = [x for x in capsys.readouterr().err.strip().splitlines() if not x.startswith("gtc: warning: ")]
+        assert err == [f"gtc: error: {msg}"], case
+    assert not (tmp_path / "page.html").exists()

@@ -172,16 +172,22 @@ class Result:
     TASK_ARRAYS = ("x", "xd", "x_des", "xd_des", "x_err")
     ELASTIC_ARRAYS = ("theta", "theta_d", "tau_J", "tau_m")
     ELASTIC_UNITS = {"theta": "rad", "theta_d": "rad/s", "tau_J": "Nm", "tau_m": "Nm"}
+    # the optional arrays, by group: (its arrays, the field of its column labels or None for
+    # one column per joint). A group is present whole or not at all; each array is
+    # (T, columns). arrays(), save and load (and load's checks) follow this table.
+    OPTIONAL_GROUPS = {
+        "task": (TASK_ARRAYS, "task_labels"),
+        "adaptive": (("pi_hat",), "parameter_names"),
+        "elastic": (ELASTIC_ARRAYS, None),
+    }
 
     def arrays(self) -> dict:
-        """Every logged array by name, the task-space and elastic ones included when present."""
+        """Every logged array by name, the optional groups (task space, adaptive,
+        elastic: OPTIONAL_GROUPS) included when present."""
         out = {k: getattr(self, k) for k in self.ARRAYS}
-        if self.x is not None:
-            out.update({k: getattr(self, k) for k in self.TASK_ARRAYS})
-        if self.pi_hat is not None:
-            out["pi_hat"] = self.pi_hat
-        if self.theta is not None:
-            out.update({k: getattr(self, k) for k in self.ELASTIC_ARRAYS})
+        for names, _ in self.OPTIONAL_GROUPS.values():
+            if getattr(self, names[0]) is not None:
+                out.update({k: getattr(self, k) for k in names})
         return out
 
     @property
@@ -299,11 +305,14 @@ class Result:
             "saturated_ticks_per_joint": np.asarray(self.saturated_ticks_per_joint),
             "log_every": np.array(int(self.log_every)),
         }
-        if self.task_labels is not None:
-            meta["task_labels"] = np.array(self.task_labels, dtype=str)
-        if self.parameter_names is not None:
-            meta["parameter_names"] = np.array(self.parameter_names, dtype=str)
+        for _, labels in self.OPTIONAL_GROUPS.values():
+            if labels is not None and getattr(self, labels) is not None:
+                meta[labels] = np.array(getattr(self, labels), dtype=str)
         return dict(meta, **self.arrays())
+
+    # the metadata of results.npz (besides the arrays): every one required by load
+    _META = ("format", "gtc_version", "joint_names", "name", "message", "success", "saturated_ticks",
+             "saturated_ticks_per_joint", "log_every")
 
     def _write(self, directory: Path, *, csv: bool = True, compress: bool = False, plot: bool = False,
                replay: Optional[dict] = None):
@@ -343,36 +352,81 @@ class Result:
     def load(cls, directory) -> "Result":
         """The Result saved in `directory` by Result.save (or one of the raw/
         folders of gtc reproduce): every array bit-identical, the metadata too.
-        Raises ValueError for a folder that is not a gtc result."""
+
+        What it loads is checked: ValueError (one line naming the file) for a
+        folder that is not a gtc result, an empty, truncated or damaged
+        results.npz, a missing array or metadata entry, an optional group
+        (OPTIONAL_GROUPS) in part, an array whose shape does not match t and the
+        joints (or its group's labels), log_every < 1, or a broken replay.json."""
         path = Path(directory) / "results.npz"
         if not path.is_file():
             what = "does not exist" if not Path(directory).exists() else "is not a gtc result folder (no results.npz)"
             raise ValueError(f"directory: '{directory}' {what}")
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                data = {k: z[k] for k in z.files}
-        except (OSError, ValueError) as e:
-            raise ValueError(f"directory: '{path}' is not a readable gtc result: {e}") from None
-        if data.get("format", np.array("")).item() != cls.FORMAT:
+        data = _read_npz(path)
+        if data.get("format", np.array("")).ndim != 0 or str(data.get("format", np.array("")).item()) != cls.FORMAT:
             raise ValueError(f"directory: '{path}' is not a gtc result saved by Result.save "
                              f"(expected format {cls.FORMAT!r}, got {str(data['format']) if 'format' in data else 'none'})")
-        task = "x" in data
-        return cls(
-            **{k: data[k] for k in cls.ARRAYS},
-            joint_names=tuple(str(x) for x in data["joint_names"]),
-            success=bool(data["success"]),
-            message=str(data["message"]),
-            saturated_ticks=int(data["saturated_ticks"]),
-            saturated_ticks_per_joint=data["saturated_ticks_per_joint"],
-            name=str(data["name"]),
-            log_every=int(data["log_every"]),
-            **{k: data[k] if task else None for k in cls.TASK_ARRAYS},
-            task_labels=tuple(str(x) for x in data["task_labels"]) if task else None,
-            replay_info=load_replay_info(directory),
-            pi_hat=data.get("pi_hat"),
-            parameter_names=tuple(str(x) for x in data["parameter_names"]) if "parameter_names" in data else None,
-            **{k: data.get(k) for k in cls.ELASTIC_ARRAYS},
-        )
+        missing = [k for k in cls._META + cls.ARRAYS if k not in data]
+        if missing:
+            raise ValueError(f"directory: '{path}' is not a complete gtc result: no {', '.join(missing)}")
+
+        def scalar(key, kind):
+            v = data[key]
+            if v.ndim != 0:
+                raise ValueError(f"directory: '{path}' is not a valid gtc result: {key} has shape {v.shape}, expected a single value")
+            try:
+                return kind(v.item())
+            except (TypeError, ValueError):
+                raise ValueError(f"directory: '{path}' is not a valid gtc result: {key} = {v.item()!r} is not "
+                                 f"a {kind.__name__}") from None
+
+        def labels(key):
+            v = data[key]
+            if v.ndim != 1:
+                raise ValueError(f"directory: '{path}' is not a valid gtc result: {key} has shape {v.shape}, expected a list")
+            return tuple(str(x) for x in v)
+
+        kw = {k: data[k] for k in cls.ARRAYS}
+        kw.update(joint_names=labels("joint_names"), success=scalar("success", bool), message=scalar("message", str),
+                  saturated_ticks=scalar("saturated_ticks", int), saturated_ticks_per_joint=data["saturated_ticks_per_joint"],
+                  name=scalar("name", str), log_every=scalar("log_every", int))
+        for group, (names, label) in cls.OPTIONAL_GROUPS.items():
+            keys = names + ((label,) if label else ())
+            present = [k for k in keys if k in data]
+            if present and len(present) != len(keys):
+                raise ValueError(f"directory: '{path}' is not a complete gtc result: its {group} arrays are in part "
+                                 f"(no {', '.join(k for k in keys if k not in data)})")
+            kw.update({k: data.get(k) for k in names})
+            if label:
+                kw[label] = labels(label) if present else None
+        result = cls(**kw, replay_info=load_replay_info(directory))
+        result._check_loaded(path)
+        return result
+
+    def _check_loaded(self, path: Path) -> None:
+        """The shapes and values a loaded Result must have (load's docstring)."""
+        def bad(what):
+            return ValueError(f"directory: '{path}' is not a valid gtc result: {what}")
+
+        if self.log_every < 1:
+            raise bad(f"log_every = {self.log_every}, expected a whole number >= 1")
+        if self.t.ndim != 1:
+            raise bad(f"t has shape {self.t.shape}, expected (T,)")
+        T, n = self.t.size, len(self.joint_names)
+        if np.shape(self.saturated_ticks_per_joint) != (n,):
+            raise bad(f"saturated_ticks_per_joint has shape {np.shape(self.saturated_ticks_per_joint)}, "
+                      f"expected ({n},) (one per joint name)")
+        width = {k: n for k in self.ARRAYS}
+        width.update(t=None, V=None)
+        for names, label in self.OPTIONAL_GROUPS.values():
+            width.update({k: n if label is None else len(getattr(self, label) or ()) for k in names})
+        for k, a in self.arrays().items():
+            expected = (T,) if width.get(k, n) is None else (T, width.get(k, n))
+            if not isinstance(a, np.ndarray) or a.dtype.kind not in "fiub":
+                raise bad(f"{k} is not an array of numbers (dtype {getattr(a, 'dtype', type(a).__name__)})")
+            if a.shape != expected:
+                raise bad(f"{k} has shape {a.shape}, expected {expected} ({T} ticks in t"
+                          + (f", {expected[1]} columns" if len(expected) > 1 else "") + ")")
 
     def replay(self, path, **options):
         """A self-contained 3D replay page (HTML) of this run; options as
@@ -876,10 +930,59 @@ def save_replay_info(info: Optional[dict], directory) -> None:
 
 
 def load_replay_info(directory) -> Optional[dict]:
-    """What save_replay_info wrote, or None if the folder has no replay.json."""
+    """What save_replay_info wrote, or None if the folder has no replay.json;
+    ValueError naming the file for one that cannot be read back."""
     directory = Path(directory)
-    if not (directory / "replay.json").is_file():
+    path = directory / "replay.json"
+    if not path.is_file():
         return None
-    info = json.loads((directory / "replay.json").read_text())
-    info["robot"]["urdf"] = (directory / "robot.urdf").read_text()
+    try:
+        info = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as e:
+        raise ValueError(f"directory: '{path}' is not valid JSON (line {e.lineno}, column {e.colno}: {e.msg})") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"directory: '{path}' cannot be read ({getattr(e, 'strerror', None) or e})") from None
+    if not isinstance(info, dict) or not isinstance(info.get("robot"), dict):
+        raise ValueError(f"directory: '{path}' is not a gtc replay file (expected an object with 'robot')")
+    try:
+        info["robot"]["urdf"] = (directory / "robot.urdf").read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"directory: '{directory / 'robot.urdf'}' cannot be read (replay.json needs it): "
+                         f"{getattr(e, 'strerror', None) or e}") from None
     return info
+
+
+def _read_npz(path: Path) -> dict:
+    """Every entry of an npz archive (no pickles); ValueError naming the file for one
+    that is empty, truncated, damaged or not an npz archive at all."""
+    import zipfile
+    import zlib
+
+    try:
+        if path.stat().st_size == 0:
+            raise ValueError(f"directory: '{path}' is not a readable gtc result: the file is empty")
+        with open(path, "rb") as f:
+            head = f.read(4)
+        if head != b"PK\x03\x04":  # numpy would try a pickle (and advise allow_pickle) or a bare .npy
+            raise ValueError(f"directory: '{path}' is not a readable gtc result: not an npz archive")
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+        other = [k for k, v in data.items() if not isinstance(v, np.ndarray)]
+        if other:
+            raise ValueError(f"directory: '{path}' is not a readable gtc result: entry {other[0]!r} is not a numpy array")
+        return data
+    except ValueError as e:
+        if str(e).startswith("directory: "):
+            raise
+        raise ValueError(f"directory: '{path}' is not a readable gtc result: a damaged entry ({_first_words(e)})") from None
+    except (zipfile.BadZipFile, EOFError, zlib.error) as e:
+        raise ValueError(f"directory: '{path}' is not a readable gtc result: a truncated or damaged npz archive "
+                         f"({type(e).__name__})") from None
+    except OSError as e:
+        raise ValueError(f"directory: '{path}' is not a readable gtc result: {e.strerror or e}") from None
+
+
+def _first_words(e: Exception) -> str:
+    """An exception's message cut to its first sentence (numpy's advice left out)."""
+    text = str(e).split(". ")[0].splitlines()[0] if str(e) else type(e).__name__
+    return text if "allow_pickle" not in text else "it holds a pickled object"
