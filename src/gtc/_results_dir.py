@@ -6,8 +6,10 @@ manifest, gtc-manifest.json, that lists its own files (relative name and kind,
 "report", ...). Writing a results folder at DIR:
 
 - DIR does not exist, or is an empty folder: it is created.
-- DIR is a gtc results folder (a manifest, and nothing in it that the manifest
-  does not list): it is replaced whole, all files together.
+- DIR is a gtc results folder of the same kind (a manifest, and nothing in it
+  that the manifest does not list): it is replaced whole, all files together.
+  A gtc folder of another kind (e.g. a sweep's, given to Result.save) is
+  refused: it is not replaced by a different kind of output.
 - anything else is refused with ResultsDirError, naming DIR and the first
   files gtc did not write. gtc never deletes, moves or overwrites them. (The
   choice: refuse, rather than write beside them into a new subfolder, because
@@ -214,15 +216,20 @@ def _refusal(name: str, target: Path, foreign: list) -> ResultsDirError:
 # the preflight -------------------------------------------------------------------
 
 
-def check_writable(directory, name: str = "out") -> Path:
+def check_writable(directory, name: str = "out", kind: Optional[str] = None) -> Path:
     """Refuse (ResultsDirError, one line naming `name` and the folder) a results
     folder that gtc could not write or would have to delete a user's file for
-    (see the module docstring); return its absolute path. Creates nothing."""
+    (see the module docstring), or with `kind` a gtc folder of another kind;
+    return its absolute path. Creates nothing."""
     target = _folder_target(directory, name)
     if target.is_dir():
         foreign = foreign_files(target)
         if foreign:
             raise _refusal(name, target, foreign)
+        manifest = read_manifest(target)
+        if kind is not None and manifest is not None and manifest.get("kind") != kind:
+            raise ResultsDirError(f"{name}: '{target}' is a gtc {manifest.get('kind')} folder, not a {kind} folder: gtc "
+                                  "replaces a folder only with one of its kind; give a new or empty folder")
         if not os.access(target, os.W_OK | os.X_OK):
             raise ResultsDirError(f"{name}: '{target}' is not writable")
     _check_parent(target, name)
@@ -472,7 +479,7 @@ def _locked(folder: Path):
         os.close(fd)  # releases the lock
 
 
-def _swap(staging: Path, target: Path, name: str):
+def _swap(staging: Path, target: Path, name: str, kind: Optional[str] = None):
     """Put `staging` at `target`, replacing an older gtc folder there (module docstring)."""
     with _locked(target.parent):
         if not os.path.lexists(target):
@@ -481,6 +488,7 @@ def _swap(staging: Path, target: Path, name: str):
         foreign = foreign_files(target) if target.is_dir() else [target.name]
         if foreign:
             raise _refusal(name, target, foreign)
+        check_writable(target, name, kind)  # e.g. a sweep folder made there meanwhile
         if _exchange(staging, target):
             # staging now holds the old folder; a file a user added a moment ago sends it back
             late = foreign_files(staging)
@@ -508,7 +516,7 @@ def writing(directory, kind: str, name: str = "out") -> Iterator[Path]:
     If the folder gained foreign files while the run was being written, the
     swap is refused and the new results stay in the staging folder (named in
     the error)."""
-    target = check_writable(directory, name)
+    target = check_writable(directory, name, kind)
     target.parent.mkdir(parents=True, exist_ok=True)
     staging = _new_folder(target.parent, f".{target.name}.gtc-partial-")
     keep = False
@@ -516,7 +524,7 @@ def writing(directory, kind: str, name: str = "out") -> Iterator[Path]:
         yield staging
         write_manifest(staging, kind)
         try:
-            _swap(staging, target, name)
+            _swap(staging, target, name, kind)
         except ResultsDirError as e:
             keep = True
             raise ResultsDirError(f"{e}; the new results are in '{staging}'") from None

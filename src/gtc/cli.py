@@ -291,7 +291,7 @@ def _simulate(args) -> int:
 
         scenario = dataclasses.replace(scenario, log_every=args.log_every)
     # refuse a target folder or a run size that cannot work before computing anything
-    check_writable(args.out, "--out")
+    check_writable(args.out, "--out", "result")
     check_memory(scenario)
     if args.replay:  # the page's size, before the run
         from .viz.replay import check_page
@@ -383,7 +383,7 @@ def _reproduce(args) -> int:
     bad = [p for p in plants if p not in PLANTS]
     if bad or not plants:
         raise ValueError(f"--plants: expected some of {', '.join(PLANTS)}, got {args.plants!r}")
-    check_writable(args.out, "--out")  # before the experiments run
+    check_writable(args.out, "--out", "report")  # before the experiments run
     print(f"gtc reproduce: the paper's Sec. 4 on a simulated KUKA LWR IV+ ({', '.join(only)}; "
           f"{' and '.join(plants)} plant)", flush=True)
     res = reproduce(args.out, only=only, quick=args.quick, progress=lambda s: print("  " + s, flush=True), plants=plants)
