@@ -37,7 +37,18 @@ a crash or Ctrl-C loses no finished point and --resume skips what is done
 command that resumes). Every point is checked when the file is loaded: each
 value against its parameter's range, each grid value once, each combination
 of parameters against the base scenario (its scenario is built, no rollout);
-an error names the key and the point.
+an error names the key and the point; the plant core of each point is
+built as the run builds it (e.g. torque_rate * dt a whole number >= 1).
+
+The folder: a new or empty folder, which gets a manifest (gtc-manifest.json,
+gtc._results_dir) naming the parts and the sweep's identity (a hash of the
+base scenario's text, and the duration); --resume continues only a gtc sweep
+folder of the same identity (a point's id hashes the identity and its
+parameters); the working directory, a folder holding files gtc did not write
+(a user's best.csv or notes.txt) and a gtc folder of another kind are refused
+before anything runs. best.csv (the best point per metric with every swept
+parameter) and the plots are gtc's own files there, written atomically and
+listed in the manifest.
 The embedded default starts a LocalCluster on loopback (one worker process
 per core); --scheduler uses an existing cluster; the Python API takes a Client.
 """
