@@ -675,3 +675,13 @@ def test_load_refuses_a_spoilt_result_with_one_line_naming_the_file(result, tmp_
         err = [x for x in capsys.readouterr().err.strip().splitlines() if not x.startswith("gtc: warning: ")]
         assert err == [f"gtc: error: {msg}"], case
     assert not (tmp_path / "page.html").exists()
+
+
+def test_remove_own_removes_only_a_listed_file(tmp_path):
+    out = _results_dir.open_parts_folder(tmp_path / "sweep", "sweep")
+    _results_dir.write_into(out, "old.png", b"png")
+    (out / "mine.png").write_bytes(b"mine")
+    assert _results_dir.remove_own(out, "old.png") and not (out / "old.png").exists()
+    assert not _results_dir.remove_own(out, "mine.png") and (out / "mine.png").read_bytes() == b"mine"
+    assert not _results_dir.remove_own(tmp_path, "sweep")  # no manifest there
+    assert _results_dir.foreign_files(out) == ["mine.png"]

@@ -383,6 +383,11 @@ def test_a_sweep_folder_lists_its_files_and_rewrites_only_them(tmp_path, capsys)
                                "or give a new or empty folder"]
     assert gtc_main(capsys, "sweep", f, "--out", out, "--serial", "--resume") == (0, [])
     assert tree(out).keys() == first.keys() and not [p for p in out.rglob("*gtc-partial*")]
+    # the same sweep on one Omega: no heatmap now, and the earlier one (gtc's own) does not stay behind
+    g = write_sweep(tmp_path, TINY.replace("Omega = [20.0, 30.0]", "Omega = [20.0]"), name="one.toml")
+    assert gtc_main(capsys, "sweep", g, "--out", out, "--serial", "--resume") == (0, [])
+    assert not (out / "heatmap_k_omega.png").exists() and foreign_files(out) == []
+    assert (out / "stability_gamma.png").is_file()
     # a user's file that appears among them is not gtc's: the next --resume is refused, the file kept
     (out / "notes.txt").write_text("mine")
     rc, err = gtc_main(capsys, "sweep", f, "--out", out, "--serial", "--resume")

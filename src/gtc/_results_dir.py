@@ -357,6 +357,25 @@ def write_into(directory, relname: str, data: bytes, *, name: str = "out") -> Pa
     return path
 
 
+def remove_own(directory, relname: str) -> bool:
+    """Remove one of gtc's files from the gtc folder `directory` (e.g. a plot a
+    later run no longer makes) and unlist it: only a regular file its manifest
+    lists; anything else is left alone. True if it was removed."""
+    directory = Path(directory)
+    path = directory / relname
+    with _locked(directory):
+        manifest = read_manifest(directory)
+        if manifest is None:
+            return False
+        listed = [f for f in manifest["files"] if isinstance(f, dict) and f.get("name") == relname]
+        if not listed or listed[0].get("kind") != "file" or path.is_symlink() or not path.is_file():
+            return False
+        path.unlink()
+        manifest["files"] = [f for f in manifest["files"] if f not in listed]
+        _write_manifest_data(directory, manifest)
+    return True
+
+
 # single files ------------------------------------------------------------------------
 
 

@@ -697,6 +697,9 @@ def best_points(rows: list, metrics=("rms_q_err", "rms_qd_err", "max_q_err", "rm
     return out
 
 
+PLOTS = ("heatmap_k_omega.png", "stability_gamma.png", "error_distribution.png")
+
+
 def plots(rows: list, out: Path, *, name: str = "out") -> list:
     """The sweep's figures, written into the sweep folder `out` as gtc's own files
     (gtc._results_dir.write_into: atomic, listed in its manifest; a file of that
@@ -748,6 +751,10 @@ def plots(rows: list, out: Path, *, name: str = "out") -> list:
         fig.tight_layout()
         _save_figure(fig, out, "error_distribution.png", name)
         names.append("error_distribution.png")
+    # a figure of an earlier run that this one does not make (other points) is gtc's own: removed
+    for old in PLOTS:
+        if old not in names:
+            _results_dir.remove_own(out, old)
     return names
 
 
