@@ -202,7 +202,6 @@ def test_result_load_of_a_corrupted_archive(corruption):
             loaded = gtc.Result.load(root / "run")
         except ValueError as e:
             msg = str(e)
-            assert type(e) is ValueError or isinstance(e, ValueError), msg
             assert "\n" not in msg and msg.startswith(f"directory: '{path}'"), f"{kind}: {msg}"
             for leak in ("allow_pickle", "Traceback"):
                 assert leak not in msg, f"{kind}: {msg}"
