@@ -23,6 +23,7 @@ bad --fps or --workers. Then:
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import functools
 import hashlib
@@ -65,6 +66,7 @@ def sweep_template() -> Path:
     from gtc.analysis.sweep import load_sweep, run_sweep
 
     d = Path(tempfile.mkdtemp(prefix="gtc-fuzz-sweep-"))
+    atexit.register(shutil.rmtree, d, True)  # nothing left in /tmp after the tests
     (d / "base.toml").write_text((ROOT / "examples" / "lwr_tracking.toml").read_text())
     (d / "s.toml").write_text(SWEEP.format(duration=0.02))
     (d / "other.toml").write_text(SWEEP.format(duration=0.01))  # another sweep: another duration
