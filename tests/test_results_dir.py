@@ -454,3 +454,234 @@ def test_to_pandas_has_the_columns_its_docstring_names(result):
     np.testing.assert_array_equal(df["q_err[a2]"], result.q[:, 1] - result.q_des[:, 1])
     np.testing.assert_array_equal(df["qd_err[e1]"], result.qd[:, 2] - result.qd_des[:, 2])
     assert len(df) == result.t.size
+
+
+# single files (replay pages, and the files of later tools) -------------------------------
+
+
+def digest(path: Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def page(kind="replay", body="hello"):
+    return f"<!DOCTYPE html>\n<!-- {_results_dir.file_marker(kind)} -->\n<p>{body}</p>\n"
+
+
+def test_a_single_file_replaces_only_gtcs_own_file_of_its_kind(tmp_path):
+    target = tmp_path / "sub" / "page.html"
+    assert _results_dir.write_file(target, page(body="one"), "replay") == target  # folders above are created
+    assert _results_dir.file_kind(target) == "replay"
+    _results_dir.write_file(target, page(body="two"), "replay")  # gtc's own: replaced
+    assert "two" in target.read_text() and sorted(p.name for p in target.parent.iterdir()) == ["page.html"]
+    # a user's file, a gtc file of another kind, a folder, a link, a path below a file: refused, unchanged
+    user = tmp_path / "notes.html"
+    user.write_text("<p>mine</p>")
+    other = tmp_path / "robot.urdf"
+    other.write_text(f"<?xml version='1.0'?>\n<!-- {_results_dir.file_marker('urdf')} -->\n<robot/>\n")
+    link = tmp_path / "link.html"
+    link.symlink_to(target)
+    before = {p: digest(p) for p in (user, other, target)}
+    for path, message in (
+        (user, r"path: '.*notes.html' is a file gtc did not write \(no 'gtc-file' marker\); gtc replaces only its own files"),
+        (other, r"path: '.*robot.urdf' is a gtc urdf file, not a replay file"),
+        (tmp_path / "sub", r"path: expected a file, got '.*sub', which is a folder; give a file name, e.g. .*sub/replay.html"),
+        (link, r"path: '.*link.html' is a symbolic link"),
+        (user / "x.html", r"path: '.*notes.html/x.html' is below '.*notes.html', which is a file, not a folder"),
+    ):
+        with pytest.raises(ResultsDirError, match=message):
+            _results_dir.write_file(path, page(), "replay")
+        with pytest.raises(ResultsDirError, match=message):
+            _results_dir.check_file_writable(path, "replay")
+    assert {p: digest(p) for p in before} == before
+    # gtc's own data must carry the marker of its kind (a programming error otherwise)
+    with pytest.raises(ValueError, match=r"data: expected the marker file_marker\('replay'\)"):
+        _results_dir.write_file(tmp_path / "new.html", "<p>no marker</p>", "replay")
+    with pytest.raises(ValueError, match=r"data: expected the marker file_marker\('replay'\)"):
+        _results_dir.write_file(tmp_path / "new.html", page("urdf"), "replay")
+    assert not (tmp_path / "new.html").exists()
+    # nothing left beside the files
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.html", "notes.html", "robot.urdf", "sub"]
+
+
+def test_a_single_file_in_a_gtc_folder_is_listed_in_its_manifest(result, tmp_path):
+    out = result.save(tmp_path / "run")
+    _results_dir.write_file(out / "extra.html", page(), "replay")
+    assert _results_dir.foreign_files(out) == []
+    result.save(out)  # the folder stays gtc's: replaced whole, the page with it
+    assert not (out / "extra.html").exists()
+    # gtc's results.npz carries no marker: never replaced by a single file
+    before = digest(out / "results.npz")
+    with pytest.raises(ResultsDirError, match=r"-o: '.*results.npz' is a file gtc did not write"):
+        _results_dir.write_file(out / "results.npz", page(), "replay", "-o")
+    assert digest(out / "results.npz") == before
+
+
+def test_a_single_file_in_a_read_only_place_is_refused():
+    import shutil
+
+    base = Path(tempfile.mkdtemp(prefix="gtc-ro-"))
+    try:
+        base.chmod(0o1777)
+        ro = base / "ro"
+        ro.mkdir()
+        own = ro / "old.html"
+        own.write_text(page())
+        ro.chmod(0o555)
+
+        def check():
+            out = []
+            for target in (ro / "new.html", own, ro / "a" / "b.html"):
+                try:
+                    _results_dir.write_file(target, page(), "replay", "-o")
+                    out.append("written")
+                except ResultsDirError as e:
+                    out.append(str(e))
+            return out
+
+        outcome = _as_unprivileged_user(check)
+        assert outcome == [f"-o: cannot write '{ro / 'new.html'}': '{ro}' is not writable (Permission denied)",
+                           f"-o: cannot write '{own}': '{ro}' is not writable",
+                           f"-o: cannot write '{ro / 'a' / 'b.html'}': '{ro}' is not writable (Permission denied)"]
+        assert sorted(p.name for p in ro.iterdir()) == ["old.html"]
+    finally:
+        (base / "ro").chmod(0o755)
+        shutil.rmtree(base)
+
+
+def test_a_parts_folder_is_new_or_a_gtc_folder_of_its_kind_and_identity(result, tmp_path, monkeypatch):
+    kw = dict(patterns=("results/part-*.bin",), identity={"base": "a"})
+    out = _results_dir.open_parts_folder(tmp_path / "sweep", "sweep", **kw)
+    (out / "results").mkdir()
+    _results_dir.register(out, "results")
+    (out / "results" / "part-1.bin").write_bytes(b"1")
+    (out / "results" / ".x.gtc-partial-0123abcd").write_bytes(b"")  # a killed atomic write: gtc's
+    assert _results_dir.foreign_files(out) == []
+    # a second run needs resume; resume needs the same identity
+    with pytest.raises(ResultsDirError, match=r"out: '.*sweep' already holds the results of a sweep; use resume to continue it"):
+        _results_dir.open_parts_folder(out, "sweep", **kw)
+    assert _results_dir.open_parts_folder(out, "sweep", resume=True, **kw) == out
+    with pytest.raises(ResultsDirError, match=r"resume: '.*sweep' holds the results of another sweep \(base a; this one: base b\)"):
+        _results_dir.open_parts_folder(out, "sweep", resume=True, patterns=kw["patterns"], identity={"base": "b"})
+    # resume accepts nothing else: a missing or empty folder, a result folder, an old folder without a manifest
+    (tmp_path / "empty").mkdir()
+    run = result.save(tmp_path / "run")
+    old = tmp_path / "old"
+    (old / "results").mkdir(parents=True)
+    (old / "results" / "part-1.bin").write_bytes(b"1")
+    for target, message in ((tmp_path / "none", r"resume: expected a gtc sweep folder to continue, got '.*none', which does not exist"),
+                            (tmp_path / "empty", r"resume: expected a gtc sweep folder to continue, got '.*empty', an empty folder"),
+                            (run, r"out: '.*run' is a gtc result folder, not a sweep folder"),
+                            (old, r"out: '.*old' holds files gtc did not write \(results, results/part-1.bin\)")):
+        with pytest.raises(ResultsDirError, match=message):
+            _results_dir.open_parts_folder(target, "sweep", resume=True, **kw)
+    # a user's file in it, and the working directory: refused either way
+    (out / "results" / "notes.txt").write_text("mine")
+    with pytest.raises(ResultsDirError, match=r"holds files gtc did not write \(results/notes.txt\)"):
+        _results_dir.open_parts_folder(out, "sweep", resume=True, **kw)
+    monkeypatch.chdir(tmp_path / "empty")
+    with pytest.raises(ResultsDirError, match="which is the working directory"):
+        _results_dir.open_parts_folder(".", "sweep", **kw)
+    assert not any((tmp_path / "empty").iterdir()) and not (tmp_path / "none").exists()
+
+
+def test_write_into_writes_only_absent_or_listed_files(tmp_path):
+    out = _results_dir.open_parts_folder(tmp_path / "sweep", "sweep")
+    _results_dir.write_into(out, "best.csv", b"a\n")
+    _results_dir.write_into(out, "best.csv", b"b\n")  # listed: replaced
+    assert (out / "best.csv").read_bytes() == b"b\n" and _results_dir.foreign_files(out) == []
+    assert sorted(p.name for p in out.iterdir()) == ["best.csv", MANIFEST]
+    (out / "plot.png").write_bytes(b"mine")  # a user's file that appeared during the run
+    with pytest.raises(ResultsDirError, match=r"--out: '.*sweep' holds files gtc did not write \(plot.png\)"):
+        _results_dir.write_into(out, "plot.png", b"png", name="--out")
+    assert (out / "plot.png").read_bytes() == b"mine"
+    with pytest.raises(ResultsDirError, match="is not a gtc results folder"):
+        _results_dir.write_into(tmp_path, "best.csv", b"x")
+    assert not (tmp_path / "best.csv").exists()
+
+
+# Result.load checks what it loads -------------------------------------------------------
+
+
+def _spoilt_copies(result, tmp_path) -> dict:
+    """A saved result spoilt in each way a folder can be: name -> (folder, the error's end)."""
+    import shutil
+    import zipfile
+
+    good = result.save(tmp_path / "good")
+    raw = (good / "results.npz").read_bytes()
+    fields = dict(np.load(good / "results.npz"))
+    cases = {}
+
+    def copy(name, npz=None, **changes):
+        d = tmp_path / name
+        shutil.copytree(good, d)
+        if npz is not None:
+            (d / "results.npz").write_bytes(npz)
+        if changes:
+            z = dict(fields)
+            for k, v in changes.items():
+                if v is None:
+                    del z[k]
+                else:
+                    z[k] = v
+            np.savez(d / "results.npz", **z)
+        return d
+
+    n = len(result.joint_names)
+    cases["empty"] = (copy("empty", b""), "is not a readable gtc result: the file is empty")
+    cases["truncated"] = (copy("truncated", raw[: len(raw) // 2]), "is not a readable gtc result: a truncated or damaged npz archive")
+    cases["cut short"] = (copy("short", raw[:100]), "is not a readable gtc result: a truncated or damaged npz archive")
+    cases["garbage"] = (copy("garbage", bytes(range(256)) * 4), "is not a readable gtc result: not an npz archive")
+    cases["pickle"] = (copy("pickle", q=np.array([{"a": 1}], dtype=object)), "a damaged entry (it holds a pickled object)")
+    cases["no joint_names"] = (copy("names", joint_names=None), "is not a complete gtc result: no joint_names")
+    cases["no q"] = (copy("noq", q=None), "is not a complete gtc result: no q")
+    cases["short q"] = (copy("shape", q=fields["q"][:-2]),
+                        f"q has shape ({result.t.size - 2}, {n}), expected ({result.t.size}, {n}) ({result.t.size} ticks in t, {n} columns)")
+    cases["q columns"] = (copy("cols", q=fields["q"][:, :2]), f"q has shape ({result.t.size}, 2), expected ({result.t.size}, {n})")
+    cases["V 2-D"] = (copy("v", V=fields["V"][:, None]), f"V has shape ({result.t.size}, 1), expected ({result.t.size},)")
+    cases["log_every 0"] = (copy("every", log_every=np.array(0)), "log_every = 0, expected a whole number >= 1")
+    cases["log_every list"] = (copy("every2", log_every=np.array([1, 2])), "log_every has shape (2,), expected a single value")
+    cases["text q"] = (copy("text", q=np.full(fields["q"].shape, "x")), "q is not an array of numbers")
+    cases["part of a group"] = (copy("group", x=np.zeros((result.t.size, 3))),
+                                "its task arrays are in part (no xd, x_des, xd_des, x_err, task_labels)")
+    d = copy("json")
+    (d / "replay.json").write_text('{"robot": ')
+    cases["broken replay.json"] = (d, f"'{d / 'replay.json'}' is not valid JSON (line 1, column 11: Expecting value)")
+    d = copy("urdf")
+    (d / "robot.urdf").unlink()
+    cases["no robot.urdf"] = (d, f"'{d / 'robot.urdf'}' cannot be read (replay.json needs it)")
+    d = copy("zip")
+    with zipfile.ZipFile(d / "results.npz", "w") as z:
+        z.writestr("notes.txt", "not numpy")
+    cases["a zip of text"] = (d, "entry 'notes.txt' is not a numpy array")
+    return cases
+
+
+def test_load_refuses_a_spoilt_result_with_one_line_naming_the_file(result, tmp_path, capsys):
+    from gtc import cli
+
+    for case, (folder, end) in _spoilt_copies(result, tmp_path).items():
+        with pytest.raises(ValueError) as e:
+            gtc.Result.load(folder)
+        msg = str(e.value)
+        assert type(e.value) is ValueError and "\n" not in msg, case
+        assert msg.startswith(f"directory: '{folder}") and end in msg, (case, msg)
+        for leak in ("allow_pickle", "BadZipFile:", "KeyError", "Expecting value: line"):
+            assert leak not in msg, (case, msg)
+        # the command line: one line, rc 2
+        assert cli.main(["replay", str(folder), "-o", str(tmp_path / "page.html")]) == 2, case
+        err = [x for x in capsys.readouterr().err.strip().splitlines() if not x.startswith("gtc: warning: ")]
+        assert err == [f"gtc: error: {msg}"], case
+    assert not (tmp_path / "page.html").exists()
+
+
+def test_remove_own_removes_only_a_listed_file(tmp_path):
+    out = _results_dir.open_parts_folder(tmp_path / "sweep", "sweep")
+    _results_dir.write_into(out, "old.png", b"png")
+    (out / "mine.png").write_bytes(b"mine")
+    assert _results_dir.remove_own(out, "old.png") and not (out / "old.png").exists()
+    assert not _results_dir.remove_own(out, "mine.png") and (out / "mine.png").read_bytes() == b"mine"
+    assert not _results_dir.remove_own(tmp_path, "sweep")  # no manifest there
+    assert _results_dir.foreign_files(out) == ["mine.png"]
