@@ -46,7 +46,7 @@ test-python: install
 test: test-cpp test-python
 
 # paired ratios on both arms, Python and Dask rows, RESULTS.md, results.json and
-# the README's "Measured cost" block (benchmarks/run.py)
+# the "Measured cost" block of docs/performance.rst (benchmarks/run.py; --render rewrites it from results.json)
 bench: install
 	$(PY) benchmarks/run.py
 

@@ -2,7 +2,8 @@
 
 Pure Python (standard library only, no timing here), so that a test can feed it
 synthetic timings (tests/test_bench_bookkeeping.py) and RESULTS.md and the
-README's "Measured cost" block can be rebuilt from benchmarks/results.json.
+"Measured cost" block of the docs site (docs/performance.rst) can be rebuilt from
+benchmarks/results.json.
 
 A pair (A, B) is measured by one process as rounds A B, B A, A B, ...; round k
 gives the times a_k and b_k (per call or per control step) and the ratio
@@ -29,8 +30,10 @@ from typing import Iterable, Optional, Sequence
 TOLERANCE = 1.05  # how much slower than its whole a part may look before the row is flagged
 MIN_ROUNDS = 3
 OWN_SOURCES = ("cpp", "python", "dask")  # any other source is a program of run.FOREIGN
-README_BEGIN = "<!-- measured-cost:begin (written by benchmarks/run.py from benchmarks/results.json) -->"
-README_END = "<!-- measured-cost:end -->"
+# the "Measured cost" block of the docs site, between two reStructuredText comments
+COST_PAGE = "docs/performance.rst"
+COST_BEGIN = ".. measured-cost:begin (written by benchmarks/run.py from benchmarks/results.json)"
+COST_END = ".. measured-cost:end"
 
 
 @dataclass(frozen=True)
@@ -353,8 +356,8 @@ def results_markdown(results: dict) -> str:
     return "\n".join(parts) + "\n"
 
 
-# the README's "Measured cost" block: (label, A, B), a column per robot
-README_ROWS = (
+# the site's "Measured cost" table: (label, A, B), a column per robot
+COST_ROWS = (
     ("GTC tick in C++ / `pinocchio::rnea` (the floor)", "GTC tick", "pinocchio::rnea"),
     ("naive C++ GTC (CRBA + Coriolis + gravity) / GTC tick", "naive GTC tick (crba + coriolis + gravity)", "GTC tick"),
     ("task-space tick (34) / GTC tick", "task-space tick (34)", "GTC tick"),
@@ -369,71 +372,109 @@ README_ROWS = (
 )
 
 
-def _cell(rows, robot, a, b, show_time=True) -> str:
-    r = find(rows, robot, a, b)
+def column_of(robot: str, robots: Sequence[str]) -> Optional[str]:
+    """The table column of a row's robot: the column of that name, or of the arm it is
+    a variant of ("lwr4plus (cad)" is in the lwr4plus column); None for no arm ("-")."""
+    for name in robots:
+        if robot == name or robot.startswith(name + " ("):
+            return name
+    return None
+
+
+def _cell(r: Optional[dict], column: Optional[str] = None) -> str:
     if r is None:
         return ""
     if r["inconsistent"]:
         return "inconsistent (see RESULTS.md)"
     q = r["ratio"]
-    text = f"{q['median']:.2f}x ({q['p25']:.2f}-{q['p75']:.2f})"
-    if show_time:
-        text += f", A = {time_text(r['a']['median'])}"
+    text = f"{q['median']:.2f}x ({q['p25']:.2f}-{q['p75']:.2f}), A = {time_text(r['a']['median'])}"
     if r["target"]:
         text += f"; target {r['target']}"
+    if column is not None and r["robot"] != column:  # a variant of the column's arm
+        text += f" (on {r['robot']})"
     return text
 
 
-def readme_block(results: dict) -> str:
-    """The README's 'Measured cost' table (between README_BEGIN and README_END)."""
+def cost_table(results: dict) -> tuple:
+    """(robots, lines): the columns and, per line, (label, one cell per robot). Every row
+    sits in its own robot's column; a row measured on no arm sits in the first. A pair
+    measured by another program (run.FOREIGN) is one line, with a cell per arm it ran on."""
     rows = results["rows"]
     robots = list(dict.fromkeys(r["robot"] for r in rows if r["pair"]["source"] == "cpp"))
+
+    def cells(matching) -> list:
+        out = [""] * len(robots)
+        for r in matching:
+            col = column_of(r["robot"], robots)
+            k = robots.index(col) if col is not None else 0
+            if out[k]:
+                raise ValueError(f"two rows of {r['pair']['a']!r} / {r['pair']['b']!r} for the {robots[k]} column")
+            out[k] = _cell(r, col)
+        return out
+
+    lines = []
+    for label, a, b in COST_ROWS:
+        matching = [r for r in rows if r["pair"]["a"] == a and r["pair"]["b"] == b]
+        if matching:
+            lines.append((label, cells(matching)))
+    foreign = [r for r in rows if r["pair"]["source"] not in OWN_SOURCES]
+    for key in dict.fromkeys((r["pair"]["a"], r["pair"]["b"], r["pair"]["source"]) for r in foreign):
+        matching = [r for r in foreign if (r["pair"]["a"], r["pair"]["b"], r["pair"]["source"]) == key]
+        lines.append((f"{pair_of(matching[0]).title} ({key[2]})", cells(matching)))
+    return robots, lines
+
+
+def _rst(text: str) -> str:
+    """Markdown's `code` as reStructuredText's ``code``."""
+    import re
+
+    return re.sub(r"(?<!`)`([^`]+)`(?!`)", r"``\1``", text)
+
+
+def cost_block(results: dict) -> str:
+    """The site's 'Measured cost' block (between COST_BEGIN and COST_END), reStructuredText."""
+    robots, table = cost_table(results)
     m = results["machine"]
     lines = [
-        README_BEGIN,
-        f"From `make bench` on {results['date']} ({m['cpu']}, {m['cores']} cores, load average "
+        COST_BEGIN,
+        "",
+        f"From ``make bench`` on {results['date']} ({m['cpu']}, {m['cores']} cores, load average "
         f"{m['load_before'].split(',')[0]} before and {m['load_after'].split(',')[0]} after: shared with other work). "
         "Each figure is the median of per-round ratios of two sides timed alternately in one process, with its "
         "25-75 % spread; A is side A's median time on this machine. benchmarks/RESULTS.md has every row.",
         "",
-        "| ratio of times | " + " | ".join(robots) + " |",
-        "|---|" + "---|" * len(robots),
+        ".. list-table::",
+        "   :header-rows: 1",
+        "",
+        "   * - ratio of times",
+        *[f"     - {robot}" for robot in robots],
     ]
-    for label, a, b in README_ROWS:
-        cells = [_cell(rows, robot, a, b) for robot in robots]
-        if not any(cells):  # measured once, not per arm (Python, Dask)
-            other = next((r for r in rows if r["pair"]["a"] == a and r["pair"]["b"] == b), None)
-            if other is None:
-                continue
-            cells = [_cell(rows, other["robot"], a, b)] + [""] * (len(robots) - 1)
-        lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    for r in rows:  # what other programs measured (run.FOREIGN), e.g. python_overhead.py
-        if r["pair"]["source"] not in OWN_SOURCES:
-            lines.append(f"| {pair_of(r).title} ({r['pair']['source']}) | {_cell(rows, r['robot'], r['pair']['a'], r['pair']['b'])} |"
-                         + " |" * (len(robots) - 1))
-    lines += ["", *headline_lines(rows)]
-    for note in results.get("readme_notes", []):
-        lines += ["", note]
+    for label, cells in table:
+        lines.append(f"   * - {_rst(label)}")
+        lines += [f"     - {_rst(c)}".rstrip() for c in cells]
+    lines += ["", *[_rst(x) for x in headline_lines(results["rows"])]]
+    for note in results.get("readme_notes", []):  # (the key's name in results.json: the notes of this block)
+        lines += ["", _rst(note)]
     lat = results.get("latency", [])
     if lat:
         lines += ["", "C++ tick latency over " + f"{lat[0]['calls']:,}" + " calls, p50 / p99 / p99.9, heap allocations: " + "; ".join(
             f"{r['robot']} {time_text(r['p50_ns'])} / {time_text(r['p99_ns'])} / {time_text(r['p999_ns'])}, {r['allocations']}"
             for r in lat) + "."]
-    lines.append(README_END)
+    lines += ["", COST_END]
     return "\n".join(lines)
 
 
 def replace_block(text: str, block: str) -> str:
-    """text with the part from README_BEGIN to README_END replaced by block."""
-    i, j = text.find(README_BEGIN), text.find(README_END)
+    """text with the part from COST_BEGIN to COST_END replaced by block."""
+    i, j = text.find(COST_BEGIN), text.find(COST_END)
     if i < 0 or j < i:
-        raise ValueError(f"README: expected the markers {README_BEGIN!r} ... {README_END!r}")
-    return text[:i] + block + text[j + len(README_END):]
+        raise ValueError(f"{COST_PAGE}: expected the markers {COST_BEGIN!r} ... {COST_END!r}")
+    return text[:i] + block + text[j + len(COST_END):]
 
 
-def readme_section(text: str) -> str:
+def cost_section(text: str) -> str:
     """The block between the markers, markers included."""
-    i, j = text.find(README_BEGIN), text.find(README_END)
+    i, j = text.find(COST_BEGIN), text.find(COST_END)
     if i < 0 or j < i:
-        raise ValueError(f"README: expected the markers {README_BEGIN!r} ... {README_END!r}")
-    return text[i : j + len(README_END)]
+        raise ValueError(f"{COST_PAGE}: expected the markers {COST_BEGIN!r} ... {COST_END!r}")
+    return text[i : j + len(COST_END)]

@@ -6,10 +6,11 @@ time(A) / time(B) with its spread; benchmarks/bookkeeping.py works out the
 ratios and marks a row "inconsistent" when a part takes longer than its whole,
 a spread is wider than the effect the row is meant to show, or a side reports a
 problem. Writes benchmarks/RESULTS.md and benchmarks/results.json (every sample)
-and, on a full run, the README's "Measured cost" block. Nothing is asserted.
+and, on a full run, the "Measured cost" block of the docs site (docs/performance.rst).
+Nothing is asserted.
 
     python benchmarks/run.py [--quick] [--out benchmarks/RESULTS.md] [--compare OLD.json]
-    python benchmarks/run.py --render     # rewrite RESULTS.md and the README block from results.json
+    python benchmarks/run.py --render     # rewrite RESULTS.md and the docs' cost block from results.json
 
 Adding a row is one line in PAIRS: Pair(section, side A, side B, source=...,
 contains=..., difference=..., target=...). The sides must be measured by the
@@ -400,18 +401,18 @@ def setup_text(same_arm) -> str:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="few rounds (a smoke run); the README is left alone")
+    parser.add_argument("--quick", action="store_true", help="few rounds (a smoke run); the docs' cost block is left alone")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "RESULTS.md"))
     parser.add_argument("--compare", default=None, help="a results.json of an earlier run to compare with")
     parser.add_argument("--render", action="store_true",
-                        help="measure nothing: rewrite RESULTS.md and the README block from benchmarks/results.json")
+                        help="measure nothing: rewrite RESULTS.md and the docs' cost block from benchmarks/results.json")
     args = parser.parse_args(argv)
     if args.render:
         results = json.loads((ROOT / "benchmarks" / "results.json").read_text())
         (ROOT / "benchmarks" / "RESULTS.md").write_text(bk.results_markdown(results))
-        readme = ROOT / "README.md"
-        readme.write_text(bk.replace_block(readme.read_text(), bk.readme_block(results)))
-        print("rewrote benchmarks/RESULTS.md and the README's 'Measured cost' block from benchmarks/results.json")
+        page = ROOT / bk.COST_PAGE
+        page.write_text(bk.replace_block(page.read_text(), bk.cost_block(results)))
+        print(f"rewrote benchmarks/RESULTS.md and the 'Measured cost' block of {bk.COST_PAGE} from benchmarks/results.json")
         return 0
     out = Path(args.out)
     out_json = out.with_suffix(".json") if out.name != "RESULTS.md" else out.parent / "results.json"
@@ -471,9 +472,9 @@ def main(argv=None) -> int:
     print(bk.results_markdown(results))
     print(f"wrote {out} and {out_json}")
     if default_out and not args.quick:
-        readme = ROOT / "README.md"
-        readme.write_text(bk.replace_block(readme.read_text(), bk.readme_block(results)))
-        print(f"updated the 'Measured cost' block of {readme}")
+        page = ROOT / bk.COST_PAGE
+        page.write_text(bk.replace_block(page.read_text(), bk.cost_block(results)))
+        print(f"updated the 'Measured cost' block of {page}")
     if previous:
         both = bk.compare_runs(previous["rows"], rows)
         agreeing = sum(ok for _, _, ok in both)

@@ -1,5 +1,5 @@
 """The benchmark's bookkeeping on synthetic timings: each self-check fires on the
-contradictions it exists for and stays quiet on consistent data; the README's
+contradictions it exists for and stays quiet on consistent data; the site's
 "Measured cost" block and RESULTS.md are the ones the committed results.json gives."""
 
 from __future__ import annotations
@@ -156,10 +156,10 @@ def test_alternate_flips_the_order_every_round_and_divides_by_units():
     assert a == [5.0] * 4 and b == [2.0] * 4  # 10 clock units per batch
 
 
-def test_readme_measured_cost_and_results_md_come_from_results_json():
+def test_site_measured_cost_and_results_md_come_from_results_json():
     results = json.loads((ROOT / "benchmarks" / "results.json").read_text())
-    readme = (ROOT / "README.md").read_text()
-    assert bk.readme_section(readme) == bk.readme_block(results)
+    page = (ROOT / bk.COST_PAGE).read_text()
+    assert bk.cost_section(page) == bk.cost_block(results)
     assert (ROOT / "benchmarks" / "RESULTS.md").read_text() == bk.results_markdown(results)
     # and every figure in them is recomputed from the stored samples, not copied
     for r in results["rows"]:
@@ -167,10 +167,34 @@ def test_readme_measured_cost_and_results_md_come_from_results_json():
                       side_check=r["side_check"]) == r
 
 
+def test_cost_table_has_one_line_per_pair_and_each_figure_in_its_arms_column():
+    """A pair measured on both arms by another program (python_overhead) is one line, not
+    one per arm; a row of one arm (the elastic LWR, "lwr4plus (cad)") is in that arm's column."""
+    results = json.loads((ROOT / "benchmarks" / "results.json").read_text())
+    robots, lines = bk.cost_table(results)
+    assert robots == ["panda", "lwr4plus"]
+    labels = [label for label, _ in lines]
+    assert len(labels) == len(set(labels))
+    for r in results["rows"]:
+        line = next((cells for label, cells in lines
+                     if label.startswith(bk.pair_of(r).title) or (r["pair"]["a"], r["pair"]["b"]) in
+                     {(a, b) for lab, a, b in bk.COST_ROWS if lab == label}), None)
+        if line is None:
+            continue  # a row of RESULTS.md only
+        col = bk.column_of(r["robot"], robots)
+        k = robots.index(col) if col is not None else 0
+        assert line[k].startswith(f"{r['ratio']['median']:.2f}x"), (r["robot"], r["pair"], line)
+    overhead = [cells for label, cells in lines if "(python_overhead)" in label]
+    assert len(overhead) == 1 and all(overhead[0])
+    elastic = [cells for label, cells in lines if "(elastic)" in label]
+    assert elastic and all(c[0] == "" and c[1].endswith("(on lwr4plus (cad))") for c in elastic)
+    assert bk.column_of("lwr4plus (cad)", robots) == "lwr4plus" and bk.column_of("-", robots) is None
+
+
 def test_replace_block_needs_the_markers():
-    with pytest.raises(ValueError, match="README: expected the markers"):
+    with pytest.raises(ValueError, match="docs/performance.rst: expected the markers"):
         bk.replace_block("no markers here", "x")
-    text = f"head\n{bk.README_BEGIN}\nold\n{bk.README_END}\ntail"
+    text = f"head\n{bk.COST_BEGIN}\nold\n{bk.COST_END}\ntail"
     assert bk.replace_block(text, "NEW") == "head\nNEW\ntail"
 
 

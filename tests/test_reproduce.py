@@ -159,23 +159,28 @@ def test_reproduce_command_and_bad_parts(tmp_path):
         reproduce(tmp_path / "y", plants=(), progress=None)
 
 
-def test_readme_verdict_table_agrees_with_the_expected_verdicts():
-    """The README's table of verdicts, a column per plant, is the one the quick run is held to
-    ("-": the plant has no such verdict)."""
+def test_site_verdict_table_agrees_with_the_expected_verdicts():
+    """The site's table of verdicts (docs/tutorials/reproduce.rst), a column per plant, is
+    the one the quick run is held to ("-": the plant has no such verdict)."""
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    block = text[text.index("<!-- verdicts:"):]
-    lines = block.splitlines()
-    header = [c.strip() for c in lines[1].strip("|").split("|")]
-    assert header[:3] == ["rigid", "elastic", "key"]
-    rows = {"rigid": {}, "elastic": {}}
-    for line in lines[3:]:
-        if not line.startswith("|"):
+    text = (Path(__file__).resolve().parents[1] / "docs" / "tutorials" / "reproduce.rst").read_text()
+    block = text[text.index(".. verdicts:"):]
+    table = []  # the list-table's rows, each a list of its cells
+    for line in block[block.index(".. list-table::"):].splitlines()[1:]:
+        s = line.strip()
+        if s.startswith("* - "):
+            table.append([s[4:]])
+        elif s.startswith("- ") and table:
+            table[-1].append(s[2:])
+        elif s and not s.startswith(":"):
             break
-        rigid, elastic, key = (c.strip() for c in line.strip("|").split("|")[:3])
+    header, body = table[0], table[1:]
+    assert header[:3] == ["rigid", "elastic", "key"] and body
+    rows = {"rigid": {}, "elastic": {}}
+    for rigid, elastic, key, *_ in body:
         for plant, status in (("rigid", rigid), ("elastic", elastic)):
-            if status != "-":
+            if status != "\\-":  # reStructuredText's escaped "-"
                 rows[plant][key] = status
     assert rows["rigid"] == EXPECTED
     assert rows["elastic"] == EXPECTED_ELASTIC
