@@ -178,8 +178,8 @@ def test_a_seed_out_of_range_is_one_line(tmp_path, capsys):
 
 
 def test_simulate_warns_before_running_gains_the_plant_cannot_sample():
-    """The first tour's gains (the paper's Exp. 1) on the default plant (no rotor
-    inertia): simulate warns before running; the run indeed runs away on a6."""
+    """The gains page's example (the paper's Exp. 1 gains on the default plant, no rotor
+    inertia, docs/concepts.rst): simulate warns before running; the run indeed runs away on a6."""
     import warnings
 
     import numpy as np
@@ -209,30 +209,34 @@ def test_simulate_warns_before_running_gains_the_plant_cannot_sample():
         warnings.simplefilter("error", SampledDataWarning)
         gtc.simulate(gtc.Scenario(robot=robot, controller=zero, trajectory=sc.trajectory, duration=0.2,
                                   plant=gtc.PlantSpec(robot=arm)), raise_on_failure=False)
-    # one tick of measurement delay with the paper's wrist gains (the README's finding): predicted
+    # one tick of measurement delay with the paper's wrist gains (a finding of the report): predicted
     d = gtc.Scenario(robot=robot, controller=gtc.SlotineLi(robot, Omega=30.0, H=H), trajectory=sc.trajectory, duration=0.2,
                      plant=gtc.PlantSpec(robot=arm, measurement=gtc.Measurement(delay_ticks=1)))
     with pytest.warns(SampledDataWarning, match="delay 1 ticks"):
         gtc.simulate(d, raise_on_failure=False)
-    readme = (ROOT / "README.md").read_text()
-    # the README's runaway time is the one this run measures
+    page = (ROOT / "docs" / "concepts.rst").read_text()
+    # the page's runaway time is the one this run measures
     ms = round(float(re.search(r"runaway error at t = ([0-9.]+) s", res.message).group(1)) * 1e3)
-    assert "SampledDataWarning" in readme and f"runs away on a6 within {ms} ms" in " ".join(readme.split())
-    quoted = re.search(r"print\(check.stable, check.ratio.round\(1\)\)\s+# False \[(.*?)\]", readme).group(1)
+    assert "SampledDataWarning" in page and f"runs away on a6 within {ms} ms" in " ".join(page.split())
+    quoted = re.search(r"print\(check.stable, check.ratio.round\(1\)\)\s+False \[(.*?)\]", page).group(1)
     check = gtc.tuning.sampled_data_margin(robot, H, 30.0, dt=1e-3, K=100 * H, warn=False)
     assert not check.stable and np.array2string(check.ratio.round(1))[1:-1].split() == quoted.split()
 
 
-def test_the_readme_states_what_its_second_tour_prints():
-    """The README explains the second tour's numbers; they are what the snippet gives,
-    and the explanation holds: the observer reads tau_ext - (g_plant - g_model)."""
+def test_the_observer_tutorial_states_what_its_mismatched_run_prints():
+    """The observer tutorial explains the numbers of its run on a mismatched plant; they
+    are what the snippet gives, and the explanation holds: the observer reads
+    tau_ext - (g_plant - g_model)."""
     import contextlib
     import io
+    import textwrap
 
     import numpy as np
 
-    text = (ROOT / "README.md").read_text()
-    block = re.findall(r"```python\n(.*?)```", text, re.S)[1]
+    text = (ROOT / "docs" / "tutorials" / "observer.rst").read_text()
+    blocks = [textwrap.dedent(b) for b in re.findall(r"\.\. code-block:: python\n\n((?:    .*\n|\n)+)", text)]
+    block = next(b for b in blocks if "observer_gain=25.0" in b and "arm.gravity" in b)
+    text = " ".join(text.split())
     ns, out = {}, io.StringIO()
     with contextlib.redirect_stdout(out):
         exec(compile(block, "README.md", "exec"), ns)
@@ -240,7 +244,7 @@ def test_the_readme_states_what_its_second_tour_prints():
     q = sc.trajectory.q
     g_err = arm.gravity(q)[1] - sc.robot.gravity(q)[1]
     # the values the README quotes, from the run
-    assert f"{res.metrics['max_q_err'] * 1e3:.1f} mrad" == "5.9 mrad" and "`max_q_err`, 5.9 mrad" in text
+    assert f"{res.metrics['max_q_err'] * 1e3:.1f} mrad" == "5.9 mrad" and "``max_q_err``, 5.9 mrad" in text
     assert f"{res.tau_ext_hat[-1, 1]:.2f}" == "1.86" and "The observer estimates 1.86 Nm" in text
     assert f"{g_err:.2f}" == "3.08" and "3.08 Nm short of the plant's" in text
     # the explanation: settled, the estimate is tau_ext - (g_plant - g_model) (independent static balance)

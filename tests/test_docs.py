@@ -1,10 +1,15 @@
 """The documentation runs as written: every code block of docs/ (and the README's
-commands) is executed here, and the paper-to-code map is checked against the code,
-the tests and the paper."""
+commands) is executed here, a session's printed output (a block in ``>>>`` form) is
+compared with what the code prints, and the paper-to-code map is checked against the
+code, the tests and the equation numbers of the paper."""
 
 from __future__ import annotations
 
+import contextlib
+import doctest
 import importlib
+import io
+import math
 import re
 import shlex
 import subprocess
@@ -17,7 +22,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 PAPER = Path("/work/shared/reference/gtc-paper.md")
-EXECUTED = ("python", "console", "plot")  # every other code block is refused
+EXECUTED = ("python", "pycon", "console", "plot")  # every other code block is refused
+# a session's printed numbers match the page's to this relative tolerance (and 1e-9 absolute):
+# the pages print 3 or 4 significant digits, so another BLAS or compiler stays inside it
+REL_TOL = 1e-2
 
 _DIRECTIVE = re.compile(r"^(\s*)\.\. (code-block|code|sourcecode|plot)::\s*(\S*)\s*$")
 
@@ -79,9 +87,58 @@ def test_every_code_block_is_of_an_executed_kind():
                 assert commands(code), f"{page.relative_to(ROOT)}:{line}: a console block without a '$ ' command"
 
 
+_NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
+
+
+def same_output(expected: str, got: str, rel: float = REL_TOL) -> bool:
+    """The printed text matches: the same words and punctuation (whitespace runs count as
+    one space), and every number within `rel` (relative) or 1e-9 (absolute) of the page's."""
+    norm = lambda t: " ".join(t.split())
+    e, g = norm(expected), norm(got)
+    if _NUMBER.sub("#", e) != _NUMBER.sub("#", g):
+        return False
+    return all(math.isclose(float(a), float(b), rel_tol=rel, abs_tol=1e-9)
+               for a, b in zip(_NUMBER.findall(e), _NUMBER.findall(g)))
+
+
+def is_session(code: str) -> bool:
+    """A block in interactive form (pycon, or a plot directive written as a doctest)."""
+    return code.lstrip().startswith(">>>")
+
+
+def run_session(code: str, namespace: dict, where: str) -> int:
+    """Run a >>> session statement by statement, as the interpreter would (an expression
+    prints its repr), and compare what each prints with the output the page shows.
+    Returns the number of outputs compared."""
+    compared = 0
+    for ex in doctest.DocTestParser().get_examples(code):
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            exec(compile(ex.source, where, "single"), namespace)
+        got = out.getvalue()
+        assert same_output(ex.want, got), f"{where}: {ex.source.strip()!r}\npage shows:\n{ex.want}\nprints:\n{got}"
+        compared += bool(ex.want.strip())
+    return compared
+
+
+def test_same_output_compares_words_exactly_and_numbers_to_the_tolerance():
+    assert same_output("17.6 mrad, 0.0435 rad/s", "17.61  mrad, 0.04351 rad/s")
+    assert not same_output("17.6 mrad", "17.9 mrad")
+    assert not same_output("17.6 mrad", "17.6 rad")
+    assert same_output("[600. 600.  60.]", "[600. 600. 60.]") and not same_output("[600. 600.]", "[600. 600. 60.]")
+
+
+def test_a_session_whose_output_differs_fails():
+    ns: dict = {}
+    assert run_session(">>> print(2 * 3.0)\n6.0\n>>> x = 1\n>>> x + 1\n2\n", ns, "t") == 2
+    with pytest.raises(AssertionError, match="page shows"):
+        run_session(">>> print(2 * 3.1)\n6.0\n", ns, "t")
+
+
 @pytest.mark.parametrize("page", PAGES, ids=[str(p.relative_to(DOCS)) for p in PAGES])
 def test_page_code_runs_as_written(page, workdir):
-    """A page's blocks run in order, in one namespace, in one folder (a reader's session)."""
+    """A page's blocks run in order, in one namespace, in one folder (a reader's session);
+    a block in >>> form must print what the page shows."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -92,9 +149,21 @@ def test_page_code_runs_as_written(page, workdir):
         if kind == "console":
             for cmd in commands(code):
                 run_command(cmd, workdir)
+        elif is_session(code):
+            run_session(code, namespace, f"{page}:{line}")
+            plt.close("all")
         else:
+            assert kind != "pycon", f"{page}:{line}: a pycon block must be a >>> session"
             exec(compile(code, f"{page}:{line}", "exec"), namespace)
             plt.close("all")
+
+
+def test_the_quick_start_checks_printed_numbers():
+    """The site's first page has the quick start, and its printed numbers are compared."""
+    blocks = [code for _, code, _ in code_blocks((DOCS / "index.rst").read_text()) if is_session(code)]
+    assert blocks, "docs/index.rst: no quick start in >>> form"
+    wants = [ex.want for ex in doctest.DocTestParser().get_examples(blocks[0]) if ex.want.strip()]
+    assert len(wants) >= 2 and all(_NUMBER.search(w) for w in wants[1:])
 
 
 # the README's command lines (its python blocks run in tests/test_cli_and_docs.py)
@@ -203,3 +272,24 @@ def test_generated_references():
     assert gtc_docs.cli_commands() == ["info", "gains", "reproduce", "sweep", "simulate", "replay"]
     assert "--K-eff" in gtc_docs.cli_help(["gains"])
     assert "tau = M(q) qdd_ref" in gtc_docs.header_comment(ROOT / "cpp" / "include" / "gtc" / "controller.hpp")
+
+
+def test_the_readme_quick_start_is_the_site_s():
+    """The README's quick start is the site's first session, line for line, and the output
+    its comments quote is the output the site shows (which the session test checks)."""
+    readme = (ROOT / "README.md").read_text()
+    code = re.search(r"## Quick start.*?```python\n(.*?)```", readme, re.S).group(1)
+    session = next(c for _, c, _ in code_blocks((DOCS / "index.rst").read_text()) if is_session(c))
+    examples = doctest.DocTestParser().get_examples(session)
+
+    def bare(line: str) -> str:  # a line without its comment
+        return re.sub(r"(^|\s+)#.*$", "", line).strip()
+
+    site = [bare(ex.source) for ex in examples]
+    site = [("print(" + s + ")" if s == "ctrl.certificate" else s) for s in site]  # the REPL's repr, printed
+    assert [bare(line) for line in code.splitlines() if bare(line)] == site
+    quoted = [m.strip() for m in re.findall(r"#\s*(.*)$", code, re.M)]
+    for ex in examples:
+        want = ex.want.strip().strip("'")
+        if want:
+            assert any(same_output(want, q) for q in quoted), f"the README does not quote the site's output {want!r}"
