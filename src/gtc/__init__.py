@@ -11,9 +11,9 @@ from .control.observer import MomentumObserver
 from .models.robot import PhysicalConsistencyWarning, Robot
 from .simulation.disturbances import FramePush, Pulse, Ramp, Step
 from .simulation.plant import ElasticJoints, Friction, Measurement, Payload, PlantSpec
-from .simulation.scenario import Result, Scenario, SimulationError, simulate
+from .simulation.scenario import Result, SampledDataWarning, Scenario, SimulationError, simulate
 from .control.task import CartesianCircle, CartesianLine, SingularTaskError, TaskGTC
-from .control.trajectory import CosineBlend, Hold, Quintic, Sampled, SumOfCosines, check_limits
+from .control.trajectory import CosineBlend, Hold, Quintic, Sampled, SumOfCosines, Trajectory, check_limits
 from .analysis import tuning
 from .control.joint import GTC, ComputedTorque, InertiaScaled, Internals, PDGravity, PDPlus, SlotineLi
 from .control.adaptive import AdaptiveGTC, AdaptiveSlotineLi
@@ -30,4 +30,4 @@ __all__ = [
     "check_limits", "simulate",
     "AdaptiveGTC", "AdaptiveSlotineLi",
     "ComputedTorque", "GTC", "PDGravity", "tuning", "InertiaScaled", "Internals", "ModelError", "MomentumObserver", "PDPlus", "Robot", "SlotineLi", "__version__",
-    "NonFiniteResultError", "PhysicalConsistencyWarning"]
+    "NonFiniteResultError", "PhysicalConsistencyWarning", "SampledDataWarning", "Trajectory"]
