@@ -293,3 +293,12 @@ def test_the_readme_quick_start_is_the_site_s():
         want = ex.want.strip().strip("'")
         if want:
             assert any(same_output(want, q) for q in quoted), f"the README does not quote the site's output {want!r}"
+
+
+def test_every_example_file_is_named_on_a_page():
+    """A reader finds every example from the site: each file of examples/ is named on a page."""
+    text = "\n".join(p.read_text() for p in pages())
+    files = [p.relative_to(ROOT).as_posix() for p in sorted((ROOT / "examples").rglob("*"))
+             if p.is_file() and "__pycache__" not in p.parts]
+    assert files
+    assert [f for f in files if f not in text] == []
