@@ -10,6 +10,7 @@ import doctest
 import importlib
 import io
 import math
+import os
 import re
 import shlex
 import subprocess
@@ -21,7 +22,10 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
-PAPER = Path("/work/shared/reference/gtc-paper.md")
+# the paper's numbered items: its equations (1)-(37), Table 1, Proposition 1 and Remarks 1-5
+# (the paper itself is not in the repository; a copy, where one is at hand, is compared with this list)
+PAPER_ITEMS = ({f"({n})" for n in range(1, 38)} | {"Table 1", "Proposition 1"} | {f"Remark {n}" for n in range(1, 6)})
+PAPER = Path(os.environ.get("GTC_PAPER", "/work/shared/reference/gtc-paper.md"))
 EXECUTED = ("python", "pycon", "console", "plot")  # every other code block is refused
 # a session's printed numbers match the page's to this relative tolerance (and 1e-9 absolute):
 # the pages print 3 or 4 significant digits, so another BLAS or compiler stays inside it
@@ -235,25 +239,21 @@ def test_paper_map_names_functions_and_tests_that_exist():
     assert n_functions > 40 and n_tests > 40
 
 
-def test_paper_map_covers_equations_1_to_37():
-    """The paper numbers its equations (1)-(37); the next test reads them from the paper."""
-    mapped = {item.strip() for row in map_rows() for item in row[0].split(",")}
-    assert {f"({n})" for n in range(1, 38)} <= mapped
-
-
 def test_paper_map_covers_every_numbered_equation_table_proposition_and_remark():
+    mapped = {item.strip() for row in map_rows() for item in row[0].split(",")}
+    assert PAPER_ITEMS - mapped == set(), f"not in docs/paper_map.rst: {sorted(PAPER_ITEMS - mapped)}"
+
+
+def test_paper_items_are_the_papers_numbered_items():
+    """PAPER_ITEMS against a copy of the paper (GTC_PAPER, or the project's reference copy)."""
     if not PAPER.is_file():
-        pytest.skip(f"the paper is not on this machine ({PAPER})")
+        pytest.skip(f"no copy of the paper at {PAPER} (set GTC_PAPER); the map is checked against PAPER_ITEMS")
     paper = PAPER.read_text()
-    equations = {int(n) for n in re.findall(r"\\quad \((\d+)\)", paper)}
-    assert equations == set(range(1, 38))  # the parse found the paper's (1)-(37)
-    items = {f"({n})" for n in equations}
+    items = {f"({n})" for n in re.findall(r"\\quad \((\d+)\)", paper)}
     items |= {f"Remark {n}" for n in re.findall(r"\*\*Remark (\d+)\.\*\*", paper)}
     items |= {f"Proposition {n}" for n in re.findall(r"\*\*Proposition (\d+)\.\*\*", paper)}
     items |= {f"Table {n}" for n in re.findall(r"\*\*Tab\. (\d+):", paper)}
-    mapped = {item.strip() for row in map_rows() for item in row[0].split(",")}
-    assert items - mapped == set(), f"not in docs/paper_map.rst: {sorted(items - mapped)}"
-    assert {"Remark 5", "Proposition 1", "Table 1"} <= items
+    assert items == PAPER_ITEMS
 
 
 # the generated references ----------------------------------------------------------
