@@ -27,6 +27,11 @@ extensions = [
 # numpy-style and google-style docstrings; the package's plain docstrings render as text
 napoleon_numpy_docstring = True
 napoleon_google_docstring = False
+# a class's Attributes section as fields, not as attributes autodoc documents a second time
+napoleon_use_ivar = True
+# a dataclass's Parameters say their units in words: no types taken from its annotations
+# (they would be cross-references to names such as numpy.ndarray that no page documents)
+napoleon_attr_annotations = False
 autodoc_member_order = "bysource"
 autodoc_typehints = "none"
 autodoc_default_options = {"members": True, "undoc-members": True}

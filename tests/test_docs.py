@@ -302,3 +302,18 @@ def test_every_example_file_is_named_on_a_page():
              if p.is_file() and "__pycache__" not in p.parts]
     assert files
     assert [f for f in files if f not in text] == []
+
+
+@pytest.mark.parametrize("name", ["Robot", "Scenario", "PlantSpec", "Result"])
+def test_api_class_docstrings_have_parameters_and_an_example_that_prints_what_it_shows(name, workdir):
+    """The API pages of the four central classes: numpy-style sections, and an example
+    whose printed output is checked like a page's session."""
+    import inspect
+
+    import gtc
+
+    doc = inspect.getdoc(getattr(gtc, name))
+    for section in ("Parameters", "Examples"):
+        assert re.search(rf"^{section}\n-+$", doc, re.M), f"gtc.{name}: no {section} section"
+    example = doc[doc.index("Examples\n"):]
+    assert run_session(example[example.index(">>>"):], {}, f"gtc.{name}") >= 1

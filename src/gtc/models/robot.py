@@ -72,7 +72,58 @@ def _rebuild(xml: str, build_args: dict, source: str) -> "Robot":
 
 
 class Robot:
-    """A fixed-base arm: model, limits and dynamics (see module docstring)."""
+    """A fixed-base arm: its model, limits and dynamics terms (immutable).
+
+    Build one with a class method, not with the constructor:
+    ``Robot.from_urdf(path)`` for any fixed-base URDF (revolute, continuous as an
+    angle, prismatic joints), ``Robot.lwr4plus(inertia)`` for the built-in KUKA LWR
+    IV+ (``"identified"``: Gaz et al. 2016; ``"cad"``: a physically valid CAD set),
+    ``Robot.example(name)`` for an arm of the example-robot-data wheel (``"panda"``,
+    ``"ur5"``, ...). The parameters below are those class methods' keywords.
+
+    Parameters
+    ----------
+    urdf
+        (``from_urdf``) the URDF file; a xacro file must be expanded first.
+    locked_joints
+        Joints removed from the model, held at 0 or at ``locked_positions`` [rad or m]
+        (a gripper's fingers).
+    ee_frame
+        The end-effector frame (task space, payloads, pushes); default: the last link.
+    armature
+        The reflected rotor inertia of each joint, N^2 J_m [kg m^2], a scalar or (nv,):
+        added to M(q)'s diagonal. Torque-controlled arms need it (docs: "Your own arm").
+    physical
+        ``"check"`` (default) refuses links whose mass is not positive or whose
+        rotational inertia is not positive definite or breaks the triangle inequality
+        (Wensing, Kim, Slotine, RA-L 2017), naming each; ``"warn"`` loads them with a
+        PhysicalConsistencyWarning, ``"ignore"`` silently; either way
+        ``physical_violations`` lists the failing links.
+
+    Notes
+    -----
+    All arrays are numpy float64: a state is (nv,), a matrix (nv, nv), a frame
+    Jacobian (6, nv) with rows (linear; angular). Units are SI, angles in rad. A state
+    argument may be anything numpy turns into (nv,) numbers; ``out=`` must be a
+    writable C-contiguous float64 (nv,) array (TypeError otherwise) and is filled in
+    place. A Robot holds one preallocated workspace, and its calls hold the GIL, so
+    threads take turns on it. A Robot pickles and deep-copies as its URDF text and
+    build arguments; the copy computes bit for bit the same. Bad input raises
+    ModelError or ValueError naming the argument.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import gtc
+    >>> robot = gtc.Robot.lwr4plus(armature=[0.05, 0.05, 0.02, 0.02, 0.01, 0.005, 0.005])
+    >>> robot.nv, robot.joint_names[:2]
+    (7, ['a1', 'a2'])
+    >>> q = np.array([0.0, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0])
+    >>> print(robot.gravity(q)[[1, 3]].round(2))               # g(q) on a2 and a4 [Nm]
+    [-32.01  12.88]
+    >>> print(np.diag(robot.mass_matrix(q)).round(3))          # M(q)'s diagonal [kg m^2], armature included
+    [1.47  2.113 0.414 0.458 0.017 0.009 0.005]
+    """
 
     def __init__(self, core: _core.Robot, source: str, urdf_xml: Optional[str] = None, build_args: Optional[dict] = None):
         self._core = core

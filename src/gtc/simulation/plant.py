@@ -229,6 +229,50 @@ def _is_lwr4plus(robot: Robot) -> bool:
 
 @dataclass(frozen=True)
 class PlantSpec:
+    """The simulated arm of a Scenario: its model, what it adds (payload, friction,
+    torque limits), what the controller measures, and how it is integrated.
+
+    Parameters
+    ----------
+    robot
+        The plant's gtc.Robot; None: the controller's model. Give it the rotor inertia
+        (``armature``) of a torque-controlled arm.
+    mass_scale, inertia_scale
+        Every link mass, and every link inertia about its centre of mass, times this
+        (> 0): a model error in one number.
+    payload
+        A Payload (mass [kg], centre of mass [m], inertia [kg m^2]) fixed to a link.
+    friction
+        Joint Friction: viscous [Nms/rad] and Coulomb [Nm].
+    torque_limits
+        False (default): none; True: the plant robot's URDF limits; or values [Nm],
+        a scalar or (nv,). A saturated torque counts in ``Result.saturated_ticks``.
+    measurement
+        What the controller sees: a Measurement (position noise [rad], the velocity
+        sensor and its filter cut-off [Hz], delay in control ticks).
+    integrator, substeps
+        The rigid plant's integrator (``"rk4"``, ...) and its steps per control period.
+    engine
+        ``"pinocchio"`` (default) or ``"mujoco"``, the independent cross-check (rigid
+        plant only).
+    forward_dynamics
+        The Pinocchio plant's method: ``"cholesky"`` (default) or ``"aba"``.
+    model
+        ``"rigid"`` (default, eq. 1) or ``"elastic"``: elastic joints behind a joint
+        torque loop (docs: "The elastic plant").
+    elastic
+        The ElasticJoints of ``model="elastic"``; None: the LWR IV+'s values.
+
+    Examples
+    --------
+    >>> import gtc
+    >>> plant = gtc.PlantSpec(robot=gtc.Robot.lwr4plus("cad", armature=0.05), mass_scale=1.05,
+    ...                       friction=gtc.Friction(viscous=0.5, coulomb=0.2), torque_limits=True,
+    ...                       measurement=gtc.Measurement(q_noise_std=1e-5, velocity="filtered_difference", delay_ticks=1))
+    >>> plant.model, plant.measurement.delay_ticks
+    ('rigid', 1)
+    """
+
     robot: Optional[Robot] = None  # None: the controller's model
     mass_scale: float = 1.0  # every link mass times this
     inertia_scale: float = 1.0  # every link inertia (about its CoM) times this

@@ -67,6 +67,64 @@ class SimulationError(RuntimeError):
 
 @dataclass(frozen=True)
 class Scenario:
+    """One closed-loop run to simulate: the controller's model, the controller, the
+    desired trajectory, the plant and what pushes it. Frozen; ``gtc.simulate`` runs it.
+
+    Parameters
+    ----------
+    robot
+        The controller's model, a gtc.Robot (also the plant's, unless ``plant.robot``).
+    controller
+        A gtc controller (GTC, PDPlus, SlotineLi, TaskGTC, AdaptiveGTC, baselines: run
+        in C++), an object with ``torque(q, qd, q_des, qd_des, qdd_des)``, or a function
+        ``f(t, q, qd, q_des, qd_des, qdd_des)`` returning the torque [Nm] (run from a
+        Python loop over the same plant).
+    trajectory
+        The desired motion, a gtc.Trajectory (SumOfCosines, Quintic, Hold, Sampled, ...)
+        with as many joints as ``robot``.
+    duration
+        Simulated time [s], at least one control period.
+    plant
+        The simulated arm, a PlantSpec (default: the model itself, rigid, exact
+        measurement).
+    disturbances
+        External torques and forces: Step, Ramp, Pulse (joint torques [Nm]), FramePush
+        (forces at frames [N]).
+    dt
+        Control period [s] (default 1e-3: 1 kHz). The controller's torque is held over
+        each period (zero-order hold).
+    seed
+        Seed of the measurement noise; the same scenario and seed give bit-identical
+        results.
+    observer_gain
+        K_O [1/s] of a momentum observer run alongside (``Result.tau_ext_hat``); None:
+        no observer.
+    q0, qd0
+        Initial state [rad], [rad/s]; default: the trajectory at t = 0.
+    max_error
+        A larger ``|q - q_des|`` [rad] on any joint stops the run as a runaway.
+    log_lyapunov
+        Log s and V_GTC (15) for the GTC family (one CRBA per tick).
+    name
+        The run's name, in messages and saved folders.
+    log_every
+        Keep every N-th control tick in the log (and the last one); the run itself
+        steps every tick.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import gtc
+    >>> arm = gtc.Robot.lwr4plus(armature=[0.05, 0.05, 0.02, 0.02, 0.01, 0.005, 0.005])
+    >>> H = np.array([15, 15, 15, 6, 3, 1.5, 1.5])
+    >>> scenario = gtc.Scenario(robot=arm, controller=gtc.GTC(arm, K=10 * H, Omega=30.0, H=H),
+    ...                         trajectory=gtc.Hold([0.0, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0]), duration=0.5,
+    ...                         disturbances=[gtc.Step("a2", 5.0, t_start=0.1)])
+    >>> result = gtc.simulate(scenario)
+    >>> print(f"{result.q_err[-1, 1] * 1e3:.1f} mrad")   # a2 at 0.5 s; settled: 5 Nm / K_eff = 8.3 mrad
+    8.0 mrad
+    """
+
     robot: Robot
     controller: Any
     trajectory: Trajectory
@@ -120,7 +178,57 @@ class Scenario:
 
 @dataclass(frozen=True)
 class Result:
-    """One rollout: arrays per control tick (row k at t[k] = k dt, before its step)."""
+    """One rollout, as ``gtc.simulate`` returns it: arrays per logged control tick, row
+    k at time t[k] = k dt (before that tick's step), with the metrics computed from them.
+
+    Parameters
+    ----------
+    t
+        Time [s], (T,).
+    q, qd
+        The plant's true joint position [rad] and velocity [rad/s], (T, nv).
+    q_meas, qd_meas
+        What the controller measured (noise, filter, delay of ``PlantSpec.measurement``).
+    q_des, qd_des, qdd_des
+        The desired trajectory [rad], [rad/s], [rad/s^2]; ``q_err`` and ``qd_err`` are
+        q - q_des and qd - qd_des.
+    tau_cmd, tau_applied
+        The controller's torque and the torque the plant applied after its limits [Nm].
+    tau_ext, tau_ext_hat
+        The disturbances' joint torque, and the observer's estimate (NaN without one) [Nm].
+    s, V
+        The sliding variable (8) [rad/s] and V_GTC (15) [J]; NaN outside the GTC family.
+    success, message
+        False, with the reason, for a run that stopped (a runaway, a non-finite state).
+    saturated_ticks, saturated_ticks_per_joint
+        Control ticks with a torque at its limit, over the whole run.
+    x, xd, x_des, xd_des, x_err, task_labels
+        Task-space runs (TaskGTC): the task coordinates per tick; None otherwise.
+    pi_hat, parameter_names
+        Adaptive runs: the parameter estimate used at each tick, (T, p); None otherwise.
+    theta, theta_d, tau_J, tau_m
+        Elastic plant: motor position [rad] and velocity [rad/s], joint torque and motor
+        torque [Nm]; None for a rigid plant.
+    log_every
+        The log keeps every log_every-th tick and the last one.
+
+    Notes
+    -----
+    ``metrics`` holds RMS and peak of the error norms, per joint too, torque peaks and
+    saturation; ``plot()`` draws the run, ``to_pandas()`` tabulates it, ``save(dir)``
+    writes a results folder that ``Result.load(dir)`` reads back.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import gtc
+    >>> arm = gtc.Robot.lwr4plus(armature=[0.05, 0.05, 0.02, 0.02, 0.01, 0.005, 0.005])
+    >>> H = np.array([15, 15, 15, 6, 3, 1.5, 1.5])
+    >>> result = gtc.simulate(gtc.Scenario(robot=arm, controller=gtc.GTC(arm, K=10 * H, Omega=30.0, H=H),
+    ...                                    trajectory=gtc.Hold(np.zeros(7)), duration=0.1))
+    >>> result.success, result.q.shape, result.metrics["saturated_ticks"]
+    (True, (100, 7), 0)
+    """
 
     t: np.ndarray
     q: np.ndarray
