@@ -222,10 +222,10 @@ class Result:
     --------
     >>> import numpy as np
     >>> import gtc
-    >>> arm = gtc.Robot.lwr4plus(armature=[0.05, 0.05, 0.02, 0.02, 0.01, 0.005, 0.005])
-    >>> H = np.array([15, 15, 15, 6, 3, 1.5, 1.5])
-    >>> result = gtc.simulate(gtc.Scenario(robot=arm, controller=gtc.GTC(arm, K=10 * H, Omega=30.0, H=H),
-    ...                                    trajectory=gtc.Hold(np.zeros(7)), duration=0.1))
+    >>> panda = gtc.Robot.example("panda", armature=[0.195] * 4 + [0.074] * 3)
+    >>> hold = gtc.Hold([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8])
+    >>> result = gtc.simulate(gtc.Scenario(robot=panda, controller=gtc.SlotineLi(panda, Omega=20.0, H=10.0),
+    ...                                    trajectory=hold, duration=0.1))
     >>> result.success, result.q.shape, result.metrics["saturated_ticks"]
     (True, (100, 7), 0)
     """
