@@ -175,15 +175,19 @@ def test_cost_table_has_one_line_per_pair_and_each_figure_in_its_arms_column():
     assert robots == ["panda", "lwr4plus"]
     labels = [label for label, _ in lines]
     assert len(labels) == len(set(labels))
+    pair_of_label = {label: (a, b) for label, a, b in bk.COST_ROWS}
     for r in results["rows"]:
-        line = next((cells for label, cells in lines
-                     if label.startswith(bk.pair_of(r).title) or (r["pair"]["a"], r["pair"]["b"]) in
-                     {(a, b) for lab, a, b in bk.COST_ROWS if lab == label}), None)
-        if line is None:
-            continue  # a row of RESULTS.md only
-        col = bk.column_of(r["robot"], robots)
-        k = robots.index(col) if col is not None else 0
-        assert line[k].startswith(f"{r['ratio']['median']:.2f}x"), (r["robot"], r["pair"], line)
+        if r["pair"]["source"] not in bk.OWN_SOURCES:
+            pair_of_label[f"{bk.pair_of(r).title} ({r['pair']['source']})"] = (r["pair"]["a"], r["pair"]["b"])
+    for label, cells in lines:
+        rows = [r for r in results["rows"] if (r["pair"]["a"], r["pair"]["b"]) == pair_of_label[label]]
+        filled = set()
+        for r in rows:  # each row's figure in its arm's column, and nothing else in the line
+            col = bk.column_of(r["robot"], robots)
+            k = robots.index(col) if col is not None else 0
+            assert cells[k].startswith(f"{r['ratio']['median']:.2f}x"), (label, r["robot"], cells)
+            filled.add(k)
+        assert {k for k, c in enumerate(cells) if c} == filled, (label, cells)
     overhead = [cells for label, cells in lines if "(python_overhead)" in label]
     assert len(overhead) == 1 and all(overhead[0])
     elastic = [cells for label, cells in lines if "(elastic)" in label]
