@@ -289,7 +289,8 @@ int main(int argc, char** argv) {
   natural.law = gtc::AdaptationLaw::kNatural;
   natural.gamma = VectorXd::Constant(1, 1e6);
   gtc::AdaptationOptions last_body = natural;  // only the last body (a payload link) adapts
-  for (int i = 10 * (N - 1); i < 10 * N; ++i) last_body.adapted.push_back(i);
+  last_body.adapted.emplace();
+  for (int i = 10 * (N - 1); i < 10 * N; ++i) last_body.adapted->push_back(i);
   std::vector<std::unique_ptr<gtc::AdaptiveController>> adaptive;
   for (const auto& [label, o] : {std::pair<std::string, gtc::AdaptationOptions>{"adaptive tick (gradient)", gradient},
                                  {"adaptive tick (natural)", natural},

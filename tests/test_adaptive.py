@@ -211,20 +211,20 @@ def test_one_step_follows_the_continuous_law(law, rng):
     for b in range(7):  # another physical estimate
         P = pin.PseudoInertia.FromDynamicParameters(start[10 * b:10 * b + 10]).toMatrix()
         start[10 * b:10 * b + 10] = pin.PseudoInertia.FromMatrix(physical_perturbation(P, rng, 0.2)).toDynamicParameters()
-    errors = []
-    for dt in (1e-4, 1e-6):
-        ctrl = gtc.AdaptiveGTC(pair.robot, K=50.0, Omega=20.0, H=10.0, law=law, dt=dt, sigma=0.3, **gain)
+    errors, roundings = [], []
+    for dt, sigma in ((1e-4, 0.3), (1e-6, 0.3), (1e-4, 0.0)):
+        ctrl = gtc.AdaptiveGTC(pair.robot, K=50.0, Omega=20.0, H=10.0, law=law, dt=dt, sigma=sigma, **gain)
         ctrl.reset(start)
         before, rate = ctrl.parameters, ctrl.parameter_rate(**x)
         ctrl.torque(**x)
         assert np.linalg.norm(rate) > 1e-3
         rounding = 1e-14 * np.linalg.norm(before) / (dt * np.linalg.norm(rate))
         errors.append(rel((ctrl.parameters - before) / dt, rate) / max(1.0, 1 / np.linalg.norm(rate)))
-        if law == "gradient":
+        roundings.append(rounding)
+        if law == "gradient" and sigma == 0.0:
             assert errors[-1] < rounding  # explicit Euler: exact
-    if law == "natural":
-        # the exponential map agrees to first order: the error falls with dt
-        assert errors[1] < errors[0] / 50, errors
+    # the exponential map, and the leak's exact flow, agree to first order: the error falls with dt
+    assert errors[1] < max(errors[0] / 50, roundings[1]), errors
 
 
 def test_leakage_and_dead_zone_rates():
@@ -573,3 +573,201 @@ def test_a_diverged_estimate_in_a_rollout_names_the_parameter_and_the_tick(engin
            f"({r.parameter_names[i]}) = " in r.message and f"at tick {row}" in r.message
     with pytest.raises(gtc.SimulationError, match=r"the adaptive estimate diverged"):
         gtc.simulate(sc, check_gains=False)
+
+
+# issue 22: adaptation that silently does not adapt, or runs away ---------------------
+
+
+def _toml(tmp_path, edits):
+    """The payload example with (old, new) text edits, as a file."""
+    text = (ROOT / "examples" / "lwr_payload_adaptive.toml").read_text()
+    for old, new in edits:
+        assert old in text
+        text = text.replace(old, new)
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    return f
+
+
+def test_bodies_empty_adapts_no_body_and_nothing_to_adapt_is_refused(tmp_path):
+    from gtc.simulation.scenario_file import ScenarioFileError, load_scenario
+
+    robot = gtc.Robot.lwr4plus()
+    g = dict(K=10.0, Omega=30.0, H=5.0)
+    fixed = adaptive.nearest_physical(robot.inertial_parameters())
+    # nothing would adapt: refused naming bodies (not all bodies, and not Gamma)
+    for law in (dict(Gamma=1e-3), dict(law="natural", gamma=1.0, theta0=fixed)):
+        with pytest.raises(ValueError, match=r"^bodies: \[\] adapts no body parameter, and with armature=False and no "
+                                             r"friction nothing would adapt"):
+            gtc.AdaptiveGTC(robot, **g, bodies=[], **law)
+    with pytest.raises(ValueError, match=r"^parameters: \[\] adapts no body parameter"):
+        gtc.AdaptiveGTC(robot, **g, Gamma=1e-3, parameters=[])
+    # no body, but the armature or the friction columns: exactly those adapt
+    arm = gtc.AdaptiveGTC(robot, **g, Gamma=1e-3, bodies=[], armature=True)
+    assert arm.adapted == list(range(70, 77)) and arm.Gamma.shape == (7, 7)
+    fr = gtc.AdaptiveGTC(robot, **g, Gamma=1e-3, bodies=[], friction=(0.5, 0.2))
+    assert fr.adapted == list(range(77, 91))
+    # the core refuses an empty set too (it used to mean "every body")
+    with pytest.raises(ValueError, match=r"adapted: empty, nothing would adapt"):
+        gtc._core.AdaptiveController(robot._core, np.full(7, 10.0), np.full(7, 30.0), 0, np.full(7, 5.0), np.zeros((0, 0)),
+                                     0, 1e-3, False, 0.01, [], np.zeros((0, 0)), np.zeros(0), np.zeros(0), np.zeros(0),
+                                     0.0, 0.0, np.zeros(0), False)
+    # and the same in a scenario file
+    f = _toml(tmp_path, [('bodies = ["lwr_link_7"]\nnearest_physical = 1e-4\n', "bodies = []\n")])
+    with pytest.raises(ScenarioFileError, match=r"bodies: \[\] adapts no body parameter"):
+        load_scenario(f)
+
+
+def test_bad_bodies_gamma_and_flags_name_the_parameter():
+    robot = gtc.Robot.lwr4plus()
+    g = dict(K=10.0, Omega=30.0, H=5.0)
+    cases = [
+        (dict(Gamma=1.0, bodies=1.5), r"^bodies: expected a list of link names or body indices, got 1.5"),
+        (dict(Gamma=1.0, bodies=[0, 1.5]), r"^bodies\[1\]: expected one of link names or body indices, got 1.5"),
+        (dict(Gamma=1.0, bodies=[True]), r"^bodies\[0\]: expected one of link names or body indices, got True"),
+        (dict(Gamma=np.ones((2, 2, 2))), r"^Gamma: expected a scalar, shape \(70,\) or \(70, 70\) \(p_a = 70 adapted "
+                                         r"parameters\), got 3 dimensions, shape \(2, 2, 2\)"),
+        (dict(Gamma="fast"), r"^Gamma: expected a scalar, \(p_a,\) or \(p_a, p_a\) of numbers, got 'fast'"),
+        (dict(law="natural", gamma="fast"), r"^gamma: expected a scalar or one gain per adapted block, got 'fast'"),
+        (dict(Gamma=1.0, lower="x"), r"^lower: expected a scalar or \(70,\) numbers, got 'x'"),
+        (dict(Gamma=1.0, dt="fast"), r"^dt: expected a real number, got 'fast'"),
+        (dict(Gamma=1.0, sigma=None), r"^sigma: expected a real number, got None"),
+        (dict(Gamma=1.0, armature="no"), r"^armature: expected True or False, got 'no'"),
+        (dict(Gamma=1.0, theta0="x"), r"^theta0: expected \(70,\) or \(77,\) numbers, got 'x'"),
+        (dict(Gamma=1.0, law=["gradient"]), r"^law: expected one of 'gradient', 'natural', got \['gradient'\]"),
+        (dict(Gamma=1.0, parameters=3), r"^parameters: expected names among 'mass', 'first_moment', 'inertia', got 3"),
+    ]
+    for kw, message in cases:
+        with pytest.raises(ValueError, match=message):
+            gtc.AdaptiveGTC(robot, **g, **kw)
+
+
+def _frozen_scenario(gamma, robot=None, duration=0.03):
+    """The payload example's natural law on link 7 (a copy of the robot runs the Python loop)."""
+    model = gtc.Robot.lwr4plus()
+    start = adaptive.nearest_physical(model.inertial_parameters(), 1e-4, bodies=[6])
+    H = np.array([50, 50, 50, 20, 10, 5, 5.0])
+    ctrl = gtc.AdaptiveGTC(model, K=10 * H, Omega=30.0, H=H, law="natural", gamma=gamma, bodies=["lwr_link_7"],
+                           theta0=start)
+    traj = gtc.SumOfCosines([0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0], [0.3 * np.ones(7)], [1.0], duration=1.0)
+    arm = gtc.Robot.lwr4plus(armature=[0.05, 0.05, 0.02, 0.02, 0.01, 0.005, 0.005])  # as the example's plant
+    return gtc.Scenario(robot=robot or model, controller=ctrl, trajectory=traj, duration=duration,
+                        plant=gtc.PlantSpec(robot=arm, payload=gtc.Payload(2.5)), name="frozen")
+
+
+def test_frozen_natural_steps_reach_the_result_and_warn(tmp_path):
+    from gtc.simulation.scenario import AdaptationWarning
+
+    # a gain 1/gamma far too large for dt: the exponential map's steps all leave the cone
+    for robot in (None, gtc.Robot.lwr4plus()):  # the C++ rollout and the Python loop
+        sc = _frozen_scenario(1e-6, robot)
+        with pytest.warns(AdaptationWarning, match=r"frozen: (\d+) of the natural law's (\d+) steps were not taken "
+                                                   r"\(frozen_steps.*the estimate never moved: nothing adapted.*raise gamma"):
+            r = gtc.simulate(sc)
+        assert r.success and r.frozen_steps >= 29  # every step but the first (s = 0 at the start: a step of nothing)
+        assert r.metrics["frozen_steps"] == r.frozen_steps and r.metrics["adapting"] is False
+        assert np.array_equal(r.pi_hat[-1], r.pi_hat[0])
+    # the result folder keeps the count
+    r.save(tmp_path / "run")
+    back = gtc.Result.load(tmp_path / "run")
+    assert back.frozen_steps == r.frozen_steps and back.metrics["adapting"] is False
+    # a sane gain: no frozen step, no warning, and the estimate moves
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", AdaptationWarning)
+        ok = gtc.simulate(_frozen_scenario(0.5))
+    assert ok.frozen_steps == 0 and ok.metrics["frozen_steps"] == 0 and ok.metrics["adapting"] is True
+    # the controller's own counters: the steps tried and those not taken, back to 0 at reset
+    ctrl = _frozen_scenario(1e-6).controller
+    x = dict(q=np.full(7, 0.3), qd=np.full(7, 0.2), q_des=np.zeros(7), qd_des=np.zeros(7), qdd_des=np.zeros(7))
+    for _ in range(5):
+        ctrl.torque(**x)
+    assert ctrl.adaptation_steps == 5 and ctrl.frozen_steps == 5
+    ctrl.reset()
+    assert ctrl.adaptation_steps == 0 and ctrl.frozen_steps == 0
+
+
+@pytest.mark.parametrize("law", ["gradient", "natural"])
+def test_the_leak_is_its_exact_flow_for_any_sigma_dt(law):
+    # in the dead zone only the leak acts: theta_hat - theta0 shrinks by exp(-sigma dt) per step, also
+    # for sigma dt = 5, where an explicit Euler step would multiply it by 1 - 5 = -4
+    robot = gtc.Robot.lwr4plus("cad")
+    theta0 = robot.inertial_parameters(armature=True)
+    gain = dict(Gamma=0.05) if law == "gradient" else dict(law="natural", gamma=0.5)
+    ctrl = gtc.AdaptiveGTC(robot, K=50.0, Omega=20.0, H=10.0, dt=1e-3, sigma=5000.0, dead_zone=1e3, **gain)
+    shifted = theta0.copy()
+    shifted[60:70] *= 1.5  # P scaled: still physical
+    ctrl.reset(shifted)
+    x = dict(q=np.full(7, 0.1), qd=np.full(7, 0.2), q_des=np.zeros(7), qd_des=np.zeros(7), qdd_des=np.zeros(7))
+    for k in range(1, 4):
+        ctrl.torque(**x)
+        np.testing.assert_allclose(ctrl.parameters - theta0, np.exp(-5.0 * k) * (shifted - theta0), rtol=1e-12, atol=1e-15)
+    # outside the dead zone, in a rollout: the estimate stays bounded (the Euler leak grew it by 4x per tick)
+    H = np.array([50, 50, 50, 20, 10, 5, 5.0])
+    ctrl = gtc.AdaptiveGTC(robot, K=10 * H, Omega=30.0, H=H, sigma=5000.0, bodies=["lwr_link_7"], **gain)
+    traj = gtc.SumOfCosines([0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0], [0.3 * np.ones(7)], [1.0], duration=1.0)
+    arm = gtc.Robot.lwr4plus("cad", armature=[0.05, 0.05, 0.02, 0.02, 0.01, 0.005, 0.005])
+    r = gtc.simulate(gtc.Scenario(robot=robot, controller=ctrl, trajectory=traj, duration=0.05,
+                                  plant=gtc.PlantSpec(robot=arm, payload=gtc.Payload(2.5))))
+    assert r.success and np.all(np.abs(r.pi_hat - theta0) <= 0.1 * np.abs(theta0).max())
+
+
+def test_nearest_physical_floor_is_bounded_and_moves_only_the_adapted_bodies(tmp_path):
+    from gtc.simulation.scenario_file import ScenarioFileError, load_scenario
+
+    robot = gtc.Robot.lwr4plus()
+    pi = robot.inertial_parameters()
+    # a floor that would spread a body over kilometres is refused, with the reason
+    with pytest.raises(ValueError, match=r"^min_eigenvalue: 1000000 kg m\^2 would spread body 0 \(m = 4.19\d* kg\) at least "
+                                         r"sqrt\(min_eigenvalue / m\) = 488.2\d* m from its centre of mass along every "
+                                         r"axis, more than max_radius = 1 m"):
+        adaptive.nearest_physical(pi, 1e6)
+    with pytest.raises(ValueError, match=r"^min_eigenvalue: 1000000 kg m\^2 would spread body 6 \(m = 0.65\d* kg\)"):
+        adaptive.nearest_physical(pi, 1e6, bodies=[6])
+    # bodies: only those are projected; the others keep their (identified) values
+    one = adaptive.nearest_physical(pi, 1e-4, bodies=[6])
+    assert np.array_equal(one[:60], pi[:60]) and not np.array_equal(one[60:], pi[60:])
+    assert np.array_equal(one[60:70], adaptive.nearest_physical(pi, 1e-4)[60:70])
+    # the scenario file's nearest_physical moves the adapted body only (the identified links 1-6 are not
+    # physical either, and used to move with it)
+    sc = load_scenario(_toml(tmp_path, []), duration=0.01)
+    assert np.array_equal(sc.controller.initial_parameters[:60], pi[:60])
+    assert np.array_equal(sc.controller.initial_parameters[60:70], one[60:70])
+    with pytest.raises(ScenarioFileError, match=r"controller.nearest_physical: min_eigenvalue: 1000000 kg m\^2 would "
+                                                r"spread body 6"):
+        load_scenario(_toml(tmp_path, [("nearest_physical = 1e-4", "nearest_physical = 1e6")]))
+
+
+def test_adaptive_controllers_and_their_scenarios_pickle_and_deep_copy():
+    import copy
+    import pickle
+
+    import cloudpickle
+
+    robot = gtc.Robot.lwr4plus("cad")
+    H = np.array([50, 50, 50, 20, 10, 5, 5.0])
+    controllers = [
+        gtc.AdaptiveGTC(robot, K=10 * H, Omega=30.0, H=H, Gamma=1e-2, bodies=["lwr_link_7"], lower=-10.0, upper=10.0,
+                        armature=True, sigma=0.1),
+        gtc.AdaptiveGTC(robot, K=10 * H, Omega=30.0, H=H, law="natural", gamma=0.5, friction=gtc.Friction(0.5, 0.2)),
+        gtc.AdaptiveSlotineLi(robot, Omega=30.0, H=H, Gamma=1e-3, dead_zone=1e-3),
+    ]
+    rng = np.random.default_rng(5)
+    x = dict(q=rng.uniform(-1, 1, 7), qd=rng.uniform(-1, 1, 7), q_des=np.zeros(7), qd_des=np.zeros(7), qdd_des=np.zeros(7))
+    for ctrl in controllers:
+        ctrl.torque(**x)  # an estimate that moved: it travels with the copy
+        for c in (pickle.loads(pickle.dumps(ctrl)), copy.deepcopy(ctrl), cloudpickle.loads(cloudpickle.dumps(ctrl))):
+            assert type(c) is type(ctrl) and c.law == ctrl.law and c.adapted == ctrl.adapted
+            assert np.array_equal(c.parameters, ctrl.parameters)
+            assert np.array_equal(c.initial_parameters, ctrl.initial_parameters)
+            a, b = copy.deepcopy(ctrl), c
+            for _ in range(3):
+                np.testing.assert_array_equal(a.torque(**x), b.torque(**x))
+    sc = gtc.Scenario(robot=robot, controller=controllers[0], trajectory=gtc.Hold([0, 0.6, 0, -1.2, 0, 0.8, 0]),
+                      duration=0.05, plant=gtc.PlantSpec(robot=gtc.Robot.lwr4plus("cad", armature=0.05), payload=gtc.Payload(1.0)))
+    ref = gtc.simulate(sc)
+    for c in (pickle.loads(pickle.dumps(sc)), copy.deepcopy(sc)):
+        assert c.controller.robot is c.robot  # the native rollout still applies
+        r = gtc.simulate(c)
+        assert np.array_equal(r.pi_hat, ref.pi_hat) and np.array_equal(r.q, ref.q)

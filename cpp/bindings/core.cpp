@@ -509,7 +509,9 @@ NB_MODULE(_core, m) {
       "robot"_a, "ws"_a, "q"_a, "qd"_a, "qd_ref"_a, "qdd_ref"_a, "armature"_a, "friction"_a,
       "coulomb_velocity"_a, "Y with Y theta = M qdd_ref + C(q, qd) qd_ref + g [+ extras], shape (nv, p)");
   m.def("nearest_physical", &gtc::nearestPhysical, "pi"_a, "min_eigenvalue"_a,
+        "max_radius"_a = gtc::kMaxRadiusOfGyration,
         "pi (10 N,) with every body's second moment about its CoM raised to >= min_eigenvalue [kg m^2]");
+  m.attr("MAX_RADIUS_OF_GYRATION") = gtc::kMaxRadiusOfGyration;
   m.def(
       "body_links",
       [](const gtc::Robot& r) {
@@ -654,7 +656,10 @@ NB_MODULE(_core, m) {
             OutArg tau(out, n);
             const gtc::Status status =
                 c.torque(q_.map(), qd_.map(), q_des_.map(), qd_des_.map(), qdd_des_.map(), tau.map());
-            // with finite inputs only a diverged (non-finite) estimate fails
+            if (status == gtc::Status::kNonFiniteResult && c.parameters().allFinite())
+              throw gtc::NonFiniteResult("torque: the result is not finite although the state and the estimate are "
+                                         "(an overflow)");
+            // with finite inputs only a diverged (non-finite) estimate fails otherwise
             if (status != gtc::Status::kOk)
               throw std::runtime_error(std::string("torque: ") + gtc::toString(status) +
                                        ": the estimate is not finite (the adaptation diverged; reset() it)");
@@ -671,6 +676,9 @@ NB_MODULE(_core, m) {
             Vector rate(c.parameters().size());
             const gtc::Status status =
                 c.parameterRate(q_.map(), qd_.map(), q_des_.map(), qd_des_.map(), qdd_des_.map(), rate);
+            if (status == gtc::Status::kNonFiniteResult && c.parameters().allFinite())
+              throw gtc::NonFiniteResult("parameter_rate: the result is not finite although the state and the "
+                                         "estimate are (an overflow)");
             if (status != gtc::Status::kOk)
               throw std::runtime_error(std::string("parameter_rate: ") + gtc::toString(status) +
                                        ": the estimate is not finite (the adaptation diverged; reset() it)");
@@ -690,8 +698,9 @@ NB_MODULE(_core, m) {
                   "theta: expected a positive definite pseudo-inertia for every body the natural law adapts");
           },
           "theta"_a)
-      .def_prop_ro("adapted", [](const gtc::AdaptiveController& c) { return c.options().adapted; })
+      .def_prop_ro("adapted", [](const gtc::AdaptiveController& c) { return c.adapted(); })
       .def_prop_ro("frozen_steps", &gtc::AdaptiveController::frozenSteps)
+      .def_prop_ro("adaptation_steps", &gtc::AdaptiveController::adaptationSteps)
       .def_prop_ro("certificate",
                    [](const gtc::AdaptiveController& c) { return gtc::toString(c.certificate()); })
       .def_prop_ro("internals", [](const gtc::AdaptiveController& c) {
@@ -1080,7 +1089,13 @@ NB_MODULE(_core, m) {
         put("tau_ext", log.tau_ext);
         put("tau_ext_hat", log.tau_ext_hat);
         put("s", log.s);
-        if (adaptive) put("pi_hat", log.pi_hat);
+        if (adaptive) {
+          put("pi_hat", log.pi_hat);
+          // the run's own step counts (the private copy's, from the controller's at the start)
+          const auto& own = static_cast<const gtc::AdaptiveController&>(*own_ctrl);
+          d["frozen_steps"] = own.frozenSteps() - adaptive->frozenSteps();
+          d["adaptation_steps"] = own.adaptationSteps() - adaptive->adaptationSteps();
+        }
         // the motor side of an elastic plant (None for a rigid one)
         for (auto [name, a] : {std::pair<const char*, gtc::RowMatrix*>{"theta", &log.theta},
                                {"theta_d", &log.theta_d}, {"tau_J", &log.tau_J},

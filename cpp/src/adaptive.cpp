@@ -1,6 +1,8 @@
 // The adaptive GTC: gradient and natural (pseudo-inertia) adaptation laws.
 #include "gtc/adaptive.hpp"
 
+#include "gtc/errors.hpp"
+
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
@@ -56,11 +58,7 @@ constexpr double kConeMargin = 1e-12;
 
 [[noreturn]] void fail(const std::string& message) { throw std::invalid_argument(message); }
 
-std::string num(double v) {
-  std::ostringstream os;
-  os << v;
-  return os.str();
-}
+std::string num(double v) { return check::repr(v); }
 
 }  // namespace
 
@@ -104,13 +102,18 @@ AdaptiveController::AdaptiveController(const Robot& robot, const Gains& gains,
     if (!std::isfinite(theta0_[i]))
       fail("theta0[" + std::to_string(i) + "]: expected a finite value, got " + num(theta0_[i]));
 
-  // which parameters adapt
-  std::vector<int>& adapted = options_.adapted;
-  if (adapted.empty()) {
-    for (int i = 0; i < 10 * N; ++i) adapted.push_back(i);
+  // which parameters adapt: not set, every body [and the friction columns];
+  // an empty set would adapt nothing
+  if (!options_.adapted) {
+    options_.adapted.emplace();
+    for (int i = 0; i < 10 * N; ++i) options_.adapted->push_back(i);
     if (options.friction)
-      for (int i = 10 * N + n; i < p; ++i) adapted.push_back(i);
+      for (int i = 10 * N + n; i < p; ++i) options_.adapted->push_back(i);
   }
+  std::vector<int>& adapted = *options_.adapted;
+  if (adapted.empty())
+    fail("adapted: empty, nothing would adapt (an adaptive controller without adapted parameters "
+         "is the TrackingController); leave it unset to adapt every body");
   for (std::size_t k = 0; k < adapted.size(); ++k) {
     const int i = adapted[k];
     if (i < 0 || i >= p || (k > 0 && i <= adapted[k - 1]))
@@ -164,7 +167,8 @@ AdaptiveController::AdaptiveController(const Robot& robot, const Gains& gains,
   } else {
     if (options.Gamma.size() != 0) fail("Gamma: the natural law takes gamma, not Gamma");
     if (options.lower.size() != 0 || options.upper.size() != 0)
-      fail("lower: bounds are for the gradient law; the natural law keeps every body physical by construction");
+      fail(std::string(options.lower.size() != 0 ? "lower" : "upper") +
+           ": bounds are for the gradient law; the natural law keeps every body physical by construction");
     // blocks: whole bodies, then scalar columns
     for (int k = 0; k < pa;) {
       const int i = adapted[k];
@@ -264,6 +268,11 @@ Status AdaptiveController::torque(const VectorIn& q, const VectorIn& qd, const V
   } else {
     tau -= gains_.K.cwiseProduct(it.q_err) + gains_.H.diagonal.cwiseProduct(it.s);
   }
+  // finite inputs may still overflow (e.g. a huge estimate): no torque, no step
+  if (!tau.allFinite()) {
+    tau.setZero();
+    return Status::kNonFiniteResult;
+  }
   step();
   return Status::kOk;
 }
@@ -279,11 +288,11 @@ Status AdaptiveController::parameterRate(const VectorIn& q, const VectorIn& qd,
                                                it.s, tau_, Yt_s_, columns_);
   if (ps != Status::kOk) return ps;
   rate(out);
-  return Status::kOk;
+  return out.allFinite() ? Status::kOk : Status::kNonFiniteResult;
 }
 
 void AdaptiveController::rate(VectorOut out) noexcept {
-  const std::vector<int>& adapted = options_.adapted;
+  const std::vector<int>& adapted = *options_.adapted;
   const double sigma = options_.sigma;
   out.setZero();
   if (options_.law == AdaptationLaw::kGradient) {
@@ -315,41 +324,66 @@ void AdaptiveController::rate(VectorOut out) noexcept {
 
 void AdaptiveController::step() noexcept {
   const double dt = options_.dt, sigma = options_.sigma;
+  // the leak's exact flow over dt: theta_tilde -> decay theta_tilde (no overshoot for any sigma dt)
+  const double decay = std::exp(-sigma * dt);
+  const std::vector<int>& adapted = *options_.adapted;
   if (options_.law == AdaptationLaw::kGradient) {
-    // explicit Euler, then the box projection
-    rate(rate_);
-    const std::vector<int>& adapted = options_.adapted;
+    // d/dt theta_tilde = -sigma theta_tilde - Gamma Y^T s with Y^T s held over dt (as the Euler
+    // step holds it): theta_tilde+ = decay theta_tilde + phi (-Gamma Y^T s),
+    // phi = (1 - decay) / sigma (dt for sigma = 0); then the box projection
+    ++adaptation_steps_;
+    const double phi = sigma > 0.0 ? -std::expm1(-sigma * dt) / sigma : dt;
+    const int pa = static_cast<int>(adapted.size());
+    for (int k = 0; k < pa; ++k) ya_[k] = adapt_now_ ? Yt_s_[adapted[k]] : 0.0;
+    if (gamma_diagonal_)
+      ra_ = -options_.Gamma.diagonal().cwiseProduct(ya_);
+    else
+      ra_.noalias() = -options_.Gamma * ya_;
     const bool bounded = options_.lower.size() != 0;
-    for (std::size_t k = 0; k < adapted.size(); ++k) {
+    for (int k = 0; k < pa; ++k) {
       double& v = theta_[adapted[k]];
-      v += dt * rate_[adapted[k]];
+      const double v0 = theta0_[adapted[k]];
+      v = v0 + decay * (v - v0) + phi * ra_[k];
       if (bounded) v = std::min(std::max(v, options_.lower[k]), options_.upper[k]);
     }
     return;
   }
-  // natural: the exponential map, P+ = L expm(-dt/gamma L^T G L) L^T
+  // natural: the exponential map of the Y^T s term, P+ = L expm(-dt/gamma L^T G L) L^T,
+  // then the leak's exact flow P+ = P0 + decay (P+ - P0), positive definite (a convex
+  // combination of two positive definite matrices)
   for (const Block& b : blocks_) {
+    ++adaptation_steps_;
     if (b.size == 1) {
       const double p = theta_[b.start], p0 = theta0_[b.start];
-      const double g = (adapt_now_ ? Yt_s_[b.start] : 0.0) + b.gamma * sigma * (1.0 / p - p0 / (p * p));
-      const double next = p * std::exp(-dt / b.gamma * p * g);
+      const double next = p * std::exp(-dt / b.gamma * p * (adapt_now_ ? Yt_s_[b.start] : 0.0));
+      double& v = theta_[b.start];
       if (next > 0.0 && std::isfinite(next))
-        theta_[b.start] = next;
+        v = next;
       else
         ++frozen_steps_;
+      if (sigma > 0.0) v = p0 + decay * (v - p0);
+      continue;
+    }
+    const auto leak = [&] {
+      if (sigma <= 0.0) return;
+      auto v = theta_.segment<10>(b.start);
+      v = theta0_.segment<10>(b.start) + decay * (v - theta0_.segment<10>(b.start));
+    };
+    if (!adapt_now_) {
+      leak();
       continue;
     }
     const Matrix4d P = pseudoInertia(theta_.segment<10>(b.start));
     const Eigen::LLT<Matrix4d> llt(P);
     if (llt.info() != Eigen::Success) {
       ++frozen_steps_;
+      leak();
       continue;
     }
-    Matrix4d G = adapt_now_ ? gradientMatrix(Yt_s_.segment<10>(b.start)) : Matrix4d::Zero();
-    if (sigma > 0.0) {
-      // leakage: the gradient of sigma gamma D(P0 || P_hat), P^-1 - P^-1 P0 P^-1
-      const Matrix4d Pinv = llt.solve(Matrix4d::Identity());
-      G += b.gamma * sigma * (Pinv - Pinv * pseudoInertia(theta0_.segment<10>(b.start)) * Pinv);
+    const Matrix4d G = gradientMatrix(Yt_s_.segment<10>(b.start));
+    if (G.isZero(0.0)) {  // a step of nothing (s = 0): the estimate exactly as it was
+      leak();
+      continue;
     }
     // P+ = L expm(-dt/gamma A) L^T = F F^T with F = L expm(-dt/(2 gamma) A), A = L^T G L:
     // a Gram matrix of a nonsingular F, positive definite by construction
@@ -361,11 +395,11 @@ void AdaptiveController::step() noexcept {
     // under rounding, a step so large that an eigenvalue falls below 1e-12 tr(P)
     // would not survive the conversion to parameters: it is not taken
     const Eigen::LLT<Matrix4d> margin(next - kConeMargin * next.trace() * Matrix4d::Identity());
-    if (!next.allFinite() || margin.info() != Eigen::Success) {
+    if (!next.allFinite() || margin.info() != Eigen::Success)
       ++frozen_steps_;
-      continue;
-    }
-    theta_.segment<10>(b.start) = parametersOfPseudoInertia(next);
+    else
+      theta_.segment<10>(b.start) = parametersOfPseudoInertia(next);
+    leak();
   }
 }
 

@@ -173,12 +173,14 @@ Eigen::Matrix<double, 10, 1> parametersOfPseudoInertia(const Eigen::Matrix4d& P)
   return pi;
 }
 
-Eigen::VectorXd nearestPhysical(const Eigen::VectorXd& pi, double min_eigenvalue) {
+Eigen::VectorXd nearestPhysical(const Eigen::VectorXd& pi, double min_eigenvalue, double max_radius) {
   if (pi.size() % 10 != 0 || pi.size() == 0)
     throw std::invalid_argument("pi: expected 10 parameters per body, got " + std::to_string(pi.size()));
   if (!(min_eigenvalue > 0.0) || !std::isfinite(min_eigenvalue))
     throw std::invalid_argument("min_eigenvalue: expected a finite value > 0 [kg m^2], got " +
-                                std::to_string(min_eigenvalue));
+                                check::repr(min_eigenvalue));
+  if (!(max_radius > 0.0) || !std::isfinite(max_radius))
+    throw std::invalid_argument("max_radius: expected a finite value > 0 [m], got " + check::repr(max_radius));
   Eigen::VectorXd out = pi;
   for (Eigen::Index b = 0; b < pi.size() / 10; ++b) {
     const Eigen::Matrix<double, 10, 1> p = pi.segment<10>(10 * b);
@@ -191,6 +193,13 @@ Eigen::VectorXd nearestPhysical(const Eigen::VectorXd& pi, double min_eigenvalue
     const Matrix3d Sigma_c = P.topLeftCorner<3, 3>() - h * h.transpose() / p[0];
     const Eigen::SelfAdjointEigenSolver<Matrix3d> eig(Sigma_c);
     if (eig.eigenvalues()[0] >= min_eigenvalue) continue;
+    const double radius = std::sqrt(min_eigenvalue / p[0]);
+    if (radius > max_radius)
+      throw std::invalid_argument(
+          "min_eigenvalue: " + check::repr(min_eigenvalue) + " kg m^2 would spread body " + std::to_string(b) +
+          " (m = " + check::repr(p[0]) + " kg) at least sqrt(min_eigenvalue / m) = " + check::repr(radius) +
+          " m from its centre of mass along every axis, more than max_radius = " + check::repr(max_radius) +
+          " m: the floor is a small correction of the directions that are not physical (e.g. 1e-5 to 1e-4 kg m^2)");
     const Vector3d raised = eig.eigenvalues().cwiseMax(min_eigenvalue);
     Eigen::Matrix4d Q = P;
     Q.topLeftCorner<3, 3>() =

@@ -224,6 +224,52 @@ TEST(Adaptive, NonFiniteInputGivesTheGravityOfTheEstimate) {
   EXPECT_EQ(tau, VectorXd::Zero(n));
 }
 
+TEST(Adaptive, AnEmptyAdaptedSetIsRefusedNotEveryBody) {
+  const gtc::Robot robot = gtc_test::panda();
+  const int n = 7, N = 7;
+  gtc::AdaptationOptions o;
+  o.Gamma = MatrixXd::Identity(10 * N, 10 * N);
+  gtc::AdaptiveController all(robot, gtcGains(n), o);  // not set: every body
+  EXPECT_EQ(static_cast<int>(all.adapted().size()), 10 * N);
+  o.adapted.emplace();  // set and empty: nothing would adapt
+  o.Gamma.resize(0, 0);
+  expectThrowContaining([&] { gtc::AdaptiveController(robot, gtcGains(n), o); }, "adapted: empty, nothing would adapt");
+}
+
+TEST(Adaptive, TheLeakIsItsExactFlowForAnySigmaDt) {
+  // in the dead zone only the leak acts: theta_hat - theta0 -> exp(-sigma dt) (theta_hat - theta0),
+  // also at sigma dt = 5 (explicit Euler: times -4); the counters count the steps tried
+  const gtc::Robot robot = gtc_test::panda();
+  const int n = 7, N = 7;
+  gtc::RegressorColumns cols;
+  cols.armature = true;
+  VectorXd theta0 = gtc::inertialParameters(robot, cols);
+  theta0.head(10 * N) = gtc::nearestPhysical(theta0.head(10 * N), 1e-5);  // inside the cone
+  VectorXd shifted = theta0;
+  shifted.segment(60, 10) *= 1.5;  // P scaled: still physical
+  gtc::AdaptationOptions grad, nat;
+  grad.Gamma = MatrixXd::Identity(10 * N, 10 * N);
+  nat.law = gtc::AdaptationLaw::kNatural;
+  nat.gamma = VectorXd::Constant(1, 1.0);
+  for (gtc::AdaptationOptions* o : {&grad, &nat}) {
+    o->sigma = 5000.0;
+    o->dead_zone = 1e3;
+    gtc::AdaptiveController c(robot, gtcGains(n), *o, theta0);
+    ASSERT_EQ(c.setParameters(shifted), gtc::Status::kOk);
+    const VectorXd q = VectorXd::Constant(n, 0.1), qd = VectorXd::Constant(n, 0.2), z = VectorXd::Zero(n);
+    VectorXd tau(n);
+    for (int k = 1; k <= 3; ++k) {
+      ASSERT_EQ(c.torque(q, qd, z, z, z, tau), gtc::Status::kOk);
+      const VectorXd expected = std::exp(-5.0 * k) * (shifted - theta0);
+      EXPECT_LT((c.parameters() - theta0 - expected).cwiseAbs().maxCoeff(), 1e-12 * shifted.cwiseAbs().maxCoeff());
+    }
+    EXPECT_EQ(c.adaptationSteps(), o->law == gtc::AdaptationLaw::kNatural ? 3 * N : 3);
+    EXPECT_EQ(c.frozenSteps(), 0);
+    c.reset();
+    EXPECT_EQ(c.adaptationSteps(), 0);
+  }
+}
+
 TEST(Adaptive, RefusalsNameTheParameter) {
   const gtc::Robot robot = gtc_test::panda();
   const int n = 7, N = 7;

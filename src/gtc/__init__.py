@@ -11,7 +11,7 @@ from .control.observer import MomentumObserver
 from .models.robot import PhysicalConsistencyWarning, Robot
 from .simulation.disturbances import FramePush, Pulse, Ramp, Step
 from .simulation.plant import ElasticJoints, Friction, Measurement, Payload, PlantSpec
-from .simulation.scenario import Result, Scenario, SimulationError, simulate
+from .simulation.scenario import AdaptationWarning, Result, Scenario, SimulationError, simulate
 from .control.task import CartesianCircle, CartesianLine, SingularTaskError, TaskGTC
 from .control.trajectory import CosineBlend, Hold, Quintic, Sampled, SumOfCosines, check_limits
 from .analysis import tuning
@@ -28,6 +28,6 @@ __all__ = [
     "CosineBlend", "ElasticJoints", "FramePush", "Friction", "Hold", "Measurement", "Payload", "PlantSpec", "Pulse",
     "Quintic", "Ramp", "Result", "Sampled", "Scenario", "SimulationError", "Step", "SumOfCosines",
     "check_limits", "simulate",
-    "AdaptiveGTC", "AdaptiveSlotineLi",
+    "AdaptiveGTC", "AdaptiveSlotineLi", "AdaptationWarning",
     "ComputedTorque", "GTC", "PDGravity", "tuning", "InertiaScaled", "Internals", "ModelError", "MomentumObserver", "PDPlus", "Robot", "SlotineLi", "__version__",
     "NonFiniteResultError", "PhysicalConsistencyWarning"]

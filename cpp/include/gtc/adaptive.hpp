@@ -12,7 +12,7 @@
 // (a) gradient (Slotine and Li 1987; with K the adaptive GTC):
 //   d/dt theta_hat = -Gamma Y^T s
 //   V_a = V_GTC + 1/2 theta_tilde^T Gamma^-1 theta_tilde:  dV_a/dt = -s^T H s - q_err^T K Omega q_err
-//   discretized by explicit Euler over dt. Options: box bounds (a projection
+//   discretized by explicit Euler over dt (the leak below by its exact flow). Options: box bounds (a projection
 //   in the Gamma^-1 metric: diagonal Gamma only), a dead zone, sigma leakage.
 // (b) natural (Lee, Kwon and Park, IROS 2018): per body, on the pseudo-inertia
 //   P = [[Sigma, h], [h^T, m]] (positive definite = physically consistent),
@@ -33,12 +33,20 @@
 //
 // Leakage sigma [1/s] pulls toward the initial estimate: -sigma (theta_hat - theta0)
 // (gradient) and -sigma (P_hat - P0) (natural: the natural gradient of
-// sigma gamma D(P0 || P_hat)). The dead zone [rad/s]: no Y^T s term while ||s|| <= dead_zone.
+// sigma gamma D(P0 || P_hat)). Its step is the exact flow of that linear term over
+// dt, which cannot overshoot for any sigma dt (an explicit Euler step multiplies
+// theta_hat - theta0 by 1 - sigma dt, which grows without bound for sigma dt > 2):
+//   gradient: theta_tilde+ = e theta_tilde - (1 - e) / sigma Gamma Y^T s, e = exp(-sigma dt),
+//     exact for Y^T s held over the period (the zero-order hold the Euler step assumes too;
+//     sigma = 0: the Euler step);
+//   natural: the exponential map of the Y^T s term, then P+ = P0 + e (P - P0), a convex
+//     combination of two positive definite matrices (a first-order splitting).
+// The dead zone [rad/s]: no Y^T s term while ||s|| <= dead_zone.
 //
 // Preconditions, checked at construction (std::invalid_argument naming the
 // parameter): the GTC gains as in TrackingController (H diagonal or full: an
 // inertia-scaled H would need the true M); Gamma symmetric positive definite
-// (p_a x p_a, p_a the adapted count); gamma > 0 per block; theta0 finite and, for the
+// (p_a x p_a, p_a >= 1 the adapted count); gamma > 0 per block; theta0 finite and, for the
 // natural law, every adapted block positive definite; bounds with theta0 inside.
 // Real time: torque() and parameterRate() are noexcept and allocation-free.
 #pragma once
@@ -48,6 +56,7 @@
 #include "gtc/regressor.hpp"
 
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -62,9 +71,10 @@ struct AdaptationOptions {
   // friction (viscous, Coulomb at qd_ref) optional
   bool friction = false;
   double coulomb_velocity = 0.01;  // [rad/s]
-  // the indices into theta that adapt (sorted, unique); empty: every body and,
-  // with friction, the friction columns. The natural law adapts whole bodies.
-  std::vector<int> adapted;
+  // the indices into theta that adapt (sorted, unique); not set: every body and,
+  // with friction, the friction columns; set and empty: refused (nothing would
+  // adapt: that is the TrackingController). The natural law adapts whole bodies.
+  std::optional<std::vector<int>> adapted;
   // gradient: (p_a, p_a) symmetric positive definite
   Eigen::MatrixXd Gamma;
   // natural: one gain > 0 per adapted block (bodies in order, then each
@@ -85,19 +95,25 @@ class AdaptiveController : public JointController {
 
   // the torque with the current estimate [Nm], (nv,), then one adaptation step
   // over dt. A non-finite input: Status::kNonFinite, the gravity torque of the
-  // estimate when q is finite (zero otherwise), no adaptation.
+  // estimate when q is finite (zero otherwise), no adaptation. A non-finite
+  // torque from finite inputs (an overflow, e.g. of a huge estimate):
+  // Status::kNonFiniteResult, zero torque, no adaptation.
   Status torque(const VectorIn& q, const VectorIn& qd, const VectorIn& q_des,
                 const VectorIn& qd_des, const VectorIn& qdd_des, VectorOut tau) noexcept override;
 
   // d/dt theta_hat of the continuous law at the current estimate, (p,); no step
+  // (kNonFiniteResult when it overflows)
   Status parameterRate(const VectorIn& q, const VectorIn& qd, const VectorIn& q_des,
                        const VectorIn& qd_des, const VectorIn& qdd_des, VectorOut rate) noexcept;
 
   // the estimate, (p,): pi per body, armature (nv), [viscous (nv), Coulomb (nv)]
   const Eigen::VectorXd& parameters() const noexcept { return theta_; }
   const Eigen::VectorXd& initialParameters() const noexcept { return theta0_; }
-  // back to theta0
-  void reset() noexcept { theta_ = theta0_; }
+  // back to theta0, the step counters to 0
+  void reset() noexcept {
+    theta_ = theta0_;
+    frozen_steps_ = adaptation_steps_ = 0;
+  }
   // a new estimate (kInvalidSize, kNonFinite, or kInvalidGains for a natural-law
   // block that is not positive definite; the estimate is then unchanged)
   Status setParameters(const VectorIn& theta) noexcept;
@@ -108,8 +124,15 @@ class AdaptiveController : public JointController {
   Certificate certificate() const noexcept { return certificate_; }
   const Internals& internals() const noexcept { return internals_; }  // V: NaN (needs the true M)
   const Robot& robot() const noexcept override { return robot_; }
-  // natural law: steps not taken because rounding would have left the cone
+  // natural law: block steps not taken because rounding would have left the cone
+  // (a gain 1/gamma so large that one step leaves it), since construction or reset()
   long frozenSteps() const noexcept { return frozen_steps_; }
+  // the steps tried since construction or reset(): per tick one per adapted block
+  // (natural law) or one (gradient law); frozenSteps() == adaptationSteps() > 0:
+  // nothing adapted
+  long adaptationSteps() const noexcept { return adaptation_steps_; }
+  // the adapted indices (sorted, unique), as resolved at construction
+  const std::vector<int>& adapted() const noexcept { return *options_.adapted; }
 
  private:
   // one adapted block of the natural law: 10 parameters of a body, or 1 scalar
@@ -134,7 +157,7 @@ class AdaptiveController : public JointController {
   Eigen::VectorXd theta_, theta0_, Yt_s_, rate_, ya_, ra_, zero_, Hs_, tau_;
   bool gamma_diagonal_ = true;
   bool adapt_now_ = true;  // outside the dead zone
-  long frozen_steps_ = 0;
+  long frozen_steps_ = 0, adaptation_steps_ = 0;
 };
 
 }  // namespace gtc

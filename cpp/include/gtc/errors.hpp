@@ -6,7 +6,12 @@
 #pragma once
 
 #include <Eigen/Core>
+
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -92,6 +97,28 @@ std::string nonFiniteResultMessage(const char* call, const char* out_name,
   if (big_name) os << "; the largest input is " << big_name << "[" << big_index << "] = " << big_value;
   os << ": an overflow, check the magnitudes of the inputs and gains";
   return os.str();
+}
+
+// a number as a message shows it, as Python's repr does: the fewest significant
+// digits that read back as the same double (999.9999 stays 999.9999, not the
+// 1000 of six digits), in fixed notation for exponents in [-4, 16)
+inline std::string repr(double v) {
+  if (!std::isfinite(v) || v == 0.0) {
+    std::ostringstream os;
+    os << v;
+    return os.str();
+  }
+  char buf[64];
+  int digits = 1;
+  for (; digits < 17; ++digits) {
+    std::snprintf(buf, sizeof buf, "%.*e", digits - 1, v);
+    if (std::strtod(buf, nullptr) == v) break;
+  }
+  std::snprintf(buf, sizeof buf, "%.*e", digits - 1, v);
+  const int exponent = std::atoi(std::strchr(buf, 'e') + 1);
+  if (exponent >= -4 && exponent < 16)
+    std::snprintf(buf, sizeof buf, "%.*f", std::max(digits - 1 - exponent, 0), v);
+  return buf;
 }
 
 }  // namespace check

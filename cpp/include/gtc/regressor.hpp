@@ -67,8 +67,15 @@ Eigen::Matrix<double, 10, 1> parametersOfPseudoInertia(const Eigen::Matrix4d& P)
 // Sigma_c = Sigma - h h^T / m (positive definite exactly when P is), has its
 // eigenvalues raised to at least min_eigenvalue [kg m^2] (the projection onto
 // {Sigma_c >= min_eigenvalue 1} in the Frobenius norm); other bodies are kept.
-// Throws std::invalid_argument for a body with m <= 0 or a wrong size. Allocates.
-Eigen::VectorXd nearestPhysical(const Eigen::VectorXd& pi, double min_eigenvalue);
+// The floor is a small correction: Sigma_c >= m r^2 1 spreads the mass at least
+// r (RMS) from the centre of mass along every axis, so a body it raises must keep
+// r = sqrt(min_eigenvalue / m) <= max_radius [m] (kMaxRadiusOfGyration, 1 m:
+// more than any arm link's; 1e-4 kg m^2 on a 0.65 kg link is 1.2 cm), else
+// refused. Throws std::invalid_argument for a body with m <= 0, a wrong size or
+// that floor. Allocates.
+constexpr double kMaxRadiusOfGyration = 1.0;  // [m]
+Eigen::VectorXd nearestPhysical(const Eigen::VectorXd& pi, double min_eigenvalue,
+                                double max_radius = kMaxRadiusOfGyration);
 
 using Matrix6x10 = Eigen::Matrix<double, 6, 10>;
 

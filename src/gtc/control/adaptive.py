@@ -24,15 +24,23 @@ and the two laws cancel the first term with a parameter term in V:
 both with dV/dt = -s^T H s - q_err^T K Omega q_err. The gradient law steps by
 explicit Euler; the natural law by the exponential map, which keeps every
 pseudo-inertia positive definite (physically consistent) for any gain and step.
+A natural-law step whose result rounding would put on the cone's boundary (a
+gain 1/gamma far too large for dt) is not taken: frozen_steps counts them,
+simulate warns (AdaptationWarning) and Result.metrics["adapting"] is False when
+the estimate never moved.
 
-Options: bodies (names of links, or indices) and, for the gradient law,
-parameters ("mass", "first_moment", "inertia") choose what adapts; armature=True
-adapts the armature too; friction=(viscous, coulomb) (or a gtc.Friction) adds
-friction columns at the reference velocity with this initial estimate;
-lower/upper bound the gradient law's estimates (a box projection: diagonal
-Gamma only); dead_zone [rad/s] stops the Y^T s term while ||s|| <= dead_zone;
-sigma [1/s] leaks the estimate back toward theta0. Every refusal is a
-ValueError that names the parameter.
+Options: bodies (names of links, or indices; None: every body; [] none) and,
+for the gradient law, parameters ("mass", "first_moment", "inertia") choose what
+adapts; armature=True adapts the armature too; friction=(viscous, coulomb) (or a
+gtc.Friction) adds friction columns at the reference velocity with this initial
+estimate (they adapt); a choice that adapts nothing is refused (that controller
+is gtc.GTC). lower/upper bound the gradient law's estimates (a box projection:
+diagonal Gamma only); dead_zone [rad/s] stops the Y^T s term while ||s|| <=
+dead_zone; sigma [1/s] leaks the estimate back toward theta0, stepped by its
+exact flow theta_hat - theta0 -> exp(-sigma dt) (theta_hat - theta0), which
+cannot overshoot for any sigma dt (explicit Euler would multiply it by
+1 - sigma dt). Every refusal is a ValueError that names the parameter.
+Controllers pickle and deep-copy (with their current estimate).
 """
 
 from __future__ import annotations
@@ -90,13 +98,64 @@ def min_eigenvalues(pi) -> np.ndarray:
     return np.linalg.eigvalsh(pseudo_inertia(pi))[..., 0]
 
 
-def nearest_physical(pi, min_eigenvalue: float = 1e-5) -> np.ndarray:
+MAX_RADIUS_OF_GYRATION = _core.MAX_RADIUS_OF_GYRATION  # [m], nearest_physical's default max_radius
+
+
+def nearest_physical(pi, min_eigenvalue: float = 1e-5, *, bodies: Optional[Sequence[int]] = None,
+                     max_radius: float = MAX_RADIUS_OF_GYRATION) -> np.ndarray:
     """The nearest physically consistent parameters (10 N,) with the same masses and
     centres of mass: each body's second moment about its centre of mass gets its
     eigenvalues raised to at least min_eigenvalue [kg m^2] (a projection); bodies
     already above it are unchanged. E.g. the natural law's start from the
-    identified LWR model, whose link tensors are not all physical."""
-    return _core.nearest_physical(_checks.vector("pi", pi, np.size(pi)), float(min_eigenvalue))
+    identified LWR model, whose link tensors are not all physical.
+
+    bodies: the indices of the bodies to project (e.g. those that adapt); the
+    others keep their parameters; None: every body.
+    The floor is a small correction: it spreads a body's mass at least
+    r = sqrt(min_eigenvalue / m) [m] (RMS) from its centre of mass along every
+    axis, and a body it would change with r > max_radius [m] (default 1 m, more
+    than any arm link's) is refused (ValueError naming min_eigenvalue)."""
+    pi = _checks.vector("pi", pi, np.size(pi))
+    floor = _checks.number("min_eigenvalue", min_eigenvalue)
+    radius = _checks.number("max_radius", max_radius)
+    if bodies is None:
+        return _core.nearest_physical(pi, floor, radius)
+    if pi.size % 10 or not pi.size:
+        raise ValueError(f"pi: expected 10 parameters per body, got {pi.size}")
+    chosen = _body_indices(bodies, pi.size // 10)
+    out = pi.copy()
+    for b in chosen:
+        try:
+            out[10 * b:10 * b + 10] = _core.nearest_physical(pi[10 * b:10 * b + 10], floor, radius)
+        except ValueError as e:  # the core numbers the one body it saw as body 0
+            raise ValueError(str(e).replace("body 0", f"body {b}").replace("pi[0]", f"pi[{10 * b}]")) from None
+    return out
+
+
+def _body_indices(bodies, N: int, names=None) -> list:
+    """Sorted unique body indices from a name, an index or a sequence of them;
+    names: the links of each body (a name matches any link of its body), None:
+    indices only. ValueError naming bodies otherwise."""
+    if isinstance(bodies, (str, int, np.integer)) and not isinstance(bodies, (bool, np.bool_)):
+        bodies = [bodies]
+    what = "link names or body indices" if names is not None else "body indices"
+    if isinstance(bodies, (bytes, dict, set)) or not hasattr(bodies, "__iter__"):
+        raise ValueError(f"bodies: expected a list of {what}, got {_checks.show(bodies)}")
+    chosen = []
+    for k, b in enumerate(bodies):
+        if isinstance(b, (int, np.integer)) and not isinstance(b, (bool, np.bool_)):
+            if not 0 <= b < N:
+                raise ValueError(f"bodies: expected body indices in [0, {N}), got {b}")
+            chosen.append(int(b))
+        elif isinstance(b, str) and names is not None:
+            hit = [i for i, links in enumerate(names) if b in links]
+            if not hit:
+                known = ", ".join(repr(links[0]) for links in names)
+                raise ValueError(f"bodies: no body named {b!r}; expected one of {known} (or a link merged into one)")
+            chosen.append(hit[0])
+        else:
+            raise ValueError(f"bodies[{k}]: expected one of {what}, got {_checks.show(b)}")
+    return sorted(set(chosen))
 
 
 def _friction_values(friction, n: int):
@@ -109,7 +168,8 @@ def _friction_values(friction, n: int):
         except (TypeError, ValueError):
             raise ValueError(f"friction: expected a gtc.Friction or (viscous, coulomb), got {friction!r}") from None
         scale = 0.01
-    return _diagonal("friction.viscous", v, n), _diagonal("friction.coulomb", c, n), float(scale)
+    return (_checks.finite("friction.viscous", _diagonal("friction.viscous", v, n)),
+            _checks.finite("friction.coulomb", _diagonal("friction.coulomb", c, n)), float(scale))
 
 
 class AdaptiveGTC(_JointGains):
@@ -135,8 +195,12 @@ class AdaptiveGTC(_JointGains):
         self._kwargs = dict(K=K, Omega=Omega, H=H, law=law, Gamma=Gamma, gamma=gamma, dt=dt, bodies=bodies,
                             parameters=parameters, armature=armature, friction=friction, theta0=theta0, lower=lower,
                             upper=upper, dead_zone=dead_zone, sigma=sigma, allow_uncertified=allow_uncertified)
-        if law not in LAWS:
-            raise ValueError(f"law: expected one of {', '.join(map(repr, LAWS))}, got {law!r}")
+        if not isinstance(law, str) or law not in LAWS:
+            raise ValueError(f"law: expected one of {', '.join(map(repr, LAWS))}, got {_checks.show(law)}")
+        for name, flag in (("armature", armature), ("allow_uncertified", allow_uncertified)):
+            if not isinstance(flag, (bool, np.bool_)):
+                raise ValueError(f"{name}: expected True or False, got {_checks.show(flag)}")
+        dt, dead_zone, sigma = (_checks.number(k, v) for k, v in (("dt", dt), ("dead_zone", dead_zone), ("sigma", sigma)))
         n = robot.nv
         self._robot, self._law = robot, law
         self._K = _diagonal("K", K, n)
@@ -165,7 +229,7 @@ class AdaptiveGTC(_JointGains):
         if theta0 is None:
             theta = base
         else:
-            theta = np.array(theta0, dtype=np.float64)
+            theta = _checks.real_array("theta0", theta0, f"({10 * N},) or ({p},) numbers")
             if theta.shape == (10 * N,):
                 theta = np.concatenate([theta, base[10 * N:]])
             elif theta.shape != (p,):
@@ -176,6 +240,13 @@ class AdaptiveGTC(_JointGains):
         adapted = self._adapted(robot, N, bodies, parameters, armature, self._friction)
         self._adapted_idx = adapted
         pa = len(adapted)
+        if pa == 0:
+            # an adaptive law with nothing to adapt is the GTC with extra work: refused
+            cause = "bodies" if bodies is not None and not len(self._chosen) else "parameters"
+            raise ValueError(f"{cause}: {_checks.show(bodies if cause == 'bodies' else parameters)} adapts no body "
+                             "parameter, and with armature=False and no friction nothing would adapt; name the "
+                             "bodies to adapt (bodies=None: every body), set armature=True or give friction, "
+                             "or use gtc.GTC for fixed parameters")
         Gamma_m, gamma_v = np.zeros((0, 0)), np.zeros(0)
         if law == "gradient":
             if gamma is not None:
@@ -188,7 +259,7 @@ class AdaptiveGTC(_JointGains):
                 raise ValueError("Gamma: the natural law takes gamma (d/dt P_hat = -(1/gamma) P_hat G P_hat), not Gamma")
             if gamma is None:
                 raise ValueError("gamma: required for the natural law (a scalar or one per adapted block)")
-            gamma_v = np.atleast_1d(np.asarray(gamma, dtype=np.float64))
+            gamma_v = np.atleast_1d(_checks.real_array("gamma", gamma, "a scalar or one gain per adapted block"))
             if gamma_v.ndim != 1:
                 raise ValueError(f"gamma: expected a scalar or a 1-D array, got shape {gamma_v.shape}")
             if parameters is not None:
@@ -207,36 +278,21 @@ class AdaptiveGTC(_JointGains):
 
     # construction helpers --------------------------------------------------------
 
-    @staticmethod
-    def _adapted(robot, N, bodies, parameters, armature, friction) -> list:
+    def _adapted(self, robot, N, bodies, parameters, armature, friction) -> list:
         """Indices into theta: the chosen bodies' parameters, [armature], [friction]."""
-        names = _core.body_links(robot._core)
-        if bodies is None:
-            chosen = list(range(N))
-        else:
-            if isinstance(bodies, (str, int)):
-                bodies = [bodies]
-            chosen = []
-            for b in bodies:
-                if isinstance(b, (int, np.integer)) and not isinstance(b, bool):
-                    if not 0 <= b < N:
-                        raise ValueError(f"bodies: expected body indices in [0, {N}), got {b}")
-                    chosen.append(int(b))
-                    continue
-                hit = [i for i, links in enumerate(names) if b in links]
-                if not hit:
-                    known = ", ".join(repr(links[0]) for links in names)
-                    raise ValueError(f"bodies: no body named {b!r}; expected one of {known} (or a link merged into one)")
-                chosen.append(hit[0])
-            chosen = sorted(set(chosen))
+        chosen = list(range(N)) if bodies is None else _body_indices(bodies, N, _core.body_links(robot._core))
+        self._chosen = chosen
         if parameters is None:
             offsets = list(range(10))
         else:
             if isinstance(parameters, str):
                 parameters = [parameters]
+            if not hasattr(parameters, "__iter__"):
+                raise ValueError(f"parameters: expected names among {', '.join(map(repr, PARAMETER_GROUPS))}, "
+                                 f"got {_checks.show(parameters)}")
             offsets = []
             for g in parameters:
-                if g not in PARAMETER_GROUPS:
+                if not isinstance(g, str) or g not in PARAMETER_GROUPS:
                     raise ValueError(f"parameters: expected names among {', '.join(map(repr, PARAMETER_GROUPS))}, got {g!r}")
                 offsets += PARAMETER_GROUPS[g]
             offsets = sorted(set(offsets))
@@ -248,22 +304,30 @@ class AdaptiveGTC(_JointGains):
             adapted += list(range(10 * N + n, 10 * N + 3 * n))
         return adapted
 
-    @staticmethod
-    def _explain(message: str, robot: Robot) -> str:
-        """The core's message with the body's name, and the way out of a non-physical start."""
+    def _explain(self, message: str, robot: Robot) -> str:
+        """The core's message with the body's name, and the way out of a non-physical start;
+        a scalar column of theta0 with its label and where its value came from."""
         prefix = "theta0: body "
         if message.startswith(prefix):
             b = int(message[len(prefix):].split(" ", 1)[0])
             message = message.replace(f"body {b} ", f"body {b} ({body_names(robot)[b]!r}) ", 1)
             message += "; gtc.control.adaptive.nearest_physical(theta) is the nearest consistent estimate"
+        elif message.startswith("theta0[") and "]" in message:
+            head = message[len("theta0["):message.index("]")]
+            if head.isdigit() and int(head) < len(self._names):
+                i, N = int(head), len(body_names(robot))
+                given = self._kwargs.get("theta0") is not None and np.size(self._kwargs["theta0"]) == len(self._names)
+                source = ("theta0" if given or i < 10 * N else "the robot's armature" if i < 10 * N + robot.nv
+                          else "friction, the initial estimate")
+                message += f" (theta0[{i}] is {self._names[i]}, from {source})"
         return message
 
     @staticmethod
     def _gamma_matrix(Gamma, pa: int) -> np.ndarray:
-        try:
-            G = np.asarray(Gamma, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"Gamma: expected a scalar, (p_a,) or (p_a, p_a) of numbers, got {Gamma!r}") from None
+        G = _checks.real_array("Gamma", Gamma, "a scalar, (p_a,) or (p_a, p_a) of numbers")
+        if G.ndim > 2:
+            raise ValueError(f"Gamma: expected a scalar, shape ({pa},) or ({pa}, {pa}) (p_a = {pa} adapted parameters), "
+                             f"got {G.ndim} dimensions, shape {G.shape}")
         if G.ndim == 0:
             return np.eye(pa) * float(G)
         if G.ndim == 1:
@@ -274,12 +338,16 @@ class AdaptiveGTC(_JointGains):
 
     @staticmethod
     def _bound(name, b, pa) -> np.ndarray:
-        a = np.asarray(b, dtype=np.float64)
+        a = _checks.real_array(name, b, f"a scalar or ({pa},) numbers")
         if a.ndim == 0:
             return np.full(pa, float(a))
         if a.shape != (pa,):
             raise ValueError(f"{name}: expected a scalar or shape ({pa},) (one per adapted parameter), got {a.shape}")
         return a
+
+    def __reduce__(self):
+        # the robot, the arguments as given and the current estimate (pickle, copy.deepcopy)
+        return _rebuild_adaptive, (type(self), self._robot, self._kwargs, self.parameters)
 
     def replaced(self, **changes) -> "AdaptiveGTC":
         """A new controller (same class, fresh estimate) with some constructor
@@ -309,6 +377,8 @@ class AdaptiveGTC(_JointGains):
         states = self._states(q, qd, q_des, qd_des, qdd_des)
         try:
             return self._core.torque(*states, out)
+        except _core.NonFiniteResultError as e:
+            raise _core.NonFiniteResultError(self._overflow(e)) from None
         except RuntimeError as e:
             raise RuntimeError(self._diverged("torque", e)) from None
 
@@ -318,8 +388,17 @@ class AdaptiveGTC(_JointGains):
         states = self._states(q, qd, q_des, qd_des, qdd_des)
         try:
             return self._core.parameter_rate(*states)
+        except _core.NonFiniteResultError as e:
+            raise _core.NonFiniteResultError(self._overflow(e)) from None
         except RuntimeError as e:
             raise RuntimeError(self._diverged("parameter_rate", e)) from None
+
+    def _overflow(self, error: Exception) -> str:
+        """The core's overflow message with the estimate's largest entry (from theta0 or the adaptation)."""
+        theta = self.parameters
+        i = int(np.argmax(np.abs(theta)))
+        return (f"{error}: the estimate's largest entry is theta_hat[{i}] ({self._names[i]}) = {theta[i]:g} "
+                f"(theta0 = {self.initial_parameters[i]:g}): check the magnitudes of theta0, the gains and the state")
 
     def _diverged(self, call: str, error: Exception) -> str:
         """The core's error (its states are finite, so the estimate is not) with the
@@ -369,9 +448,17 @@ class AdaptiveGTC(_JointGains):
 
     @property
     def frozen_steps(self) -> int:
-        """Natural law: steps not taken because rounding would have put an estimate
-        on the cone's boundary (an eigenvalue below 1e-12 tr(P)); 0 for sane gains."""
+        """Natural law: block steps not taken because rounding would have put an
+        estimate on the cone's boundary (an eigenvalue below 1e-12 tr(P): a gain
+        1/gamma far too large for dt), since construction or reset(); 0 for sane gains."""
         return int(self._core.frozen_steps)
+
+    @property
+    def adaptation_steps(self) -> int:
+        """Steps tried since construction or reset(): per torque() call one per adapted
+        block (natural law: each body, each scalar column) or one (gradient law).
+        frozen_steps == adaptation_steps > 0: nothing adapted."""
+        return int(self._core.adaptation_steps)
 
     def pseudo_inertias(self) -> np.ndarray:
         """The current estimate's pseudo-inertia per body, (N, 4, 4)."""
@@ -409,6 +496,14 @@ class AdaptiveGTC(_JointGains):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self._robot.name!r}, law={self._law!r}, adapted={len(self._adapted_idx)})"
+
+
+def _rebuild_adaptive(cls, robot, kwargs, theta):
+    """An adaptive controller from its arguments, with the estimate it had."""
+    obj = object.__new__(cls)
+    AdaptiveGTC.__init__(obj, robot, **kwargs)
+    obj.reset(theta)
+    return obj
 
 
 class AdaptiveSlotineLi(AdaptiveGTC):

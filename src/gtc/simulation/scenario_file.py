@@ -20,8 +20,8 @@
     # adaptive_gtc / adaptive_slotine_li: the gtc keys (no alpha) and law = "gradient" (Gamma = number
     # or list) or "natural" (gamma = number or list), bodies = ["lwr_link_7"], parameters = ["mass",
     # "first_moment", "inertia"], armature = false, friction = { viscous, coulomb, velocity_scale } (the
-    # initial estimate), nearest_physical = 1e-5 (start from the nearest physical model), lower, upper,
-    # dead_zone, sigma; the adaptation steps at the scenario's dt
+    # initial estimate), nearest_physical = 1e-5 (start the adapted bodies from their nearest physical
+    # model), lower, upper, dead_zone, sigma; the adaptation steps at the scenario's dt
     # task_gtc: frame = "...", orientation = true, joints = ["e1"], K, Omega (m,), H (n,);
     # then the trajectory is "cartesian_line" (p_start, p_end, euler_start, euler_end, joint_values)
     # or "cartesian_circle" (center, radius, normal, start_angle, sweep, euler, joint_values),
@@ -92,6 +92,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import _core
 from ..control import joint as control
 from ..control.adaptive import LAWS
 from . import disturbances
@@ -235,7 +236,8 @@ KEYS = (
         when=_ADAPTIVE),
     Key("controller", "lower", "vector", None, "", "gradient law: lower bounds of the estimates", when=_ADAPTIVE),
     Key("controller", "upper", "vector", None, "", "gradient law: upper bounds of the estimates", when=_ADAPTIVE),
-    Key("controller", "bodies", "names", None, "", "the bodies that adapt (link names or indices); not set: all", when=_ADAPTIVE),
+    Key("controller", "bodies", "names", None, "", "the bodies that adapt (link names or indices); not set: all; [] none "
+        "(then armature or friction adapts; nothing to adapt is refused)", when=_ADAPTIVE),
     Key("controller", "parameters", "names", None, "", "which parameters adapt: \"mass\", \"first_moment\", \"inertia\"; "
         "not set: all", when=_ADAPTIVE),
     Key("controller", "armature", "boolean", False, "", "adapt the armature too", when=_ADAPTIVE),
@@ -243,8 +245,10 @@ KEYS = (
         table="friction"),
     Key("controller", "dead_zone", "number", 0.0, "rad/s", "no adaptation while ||s|| <= dead_zone", when=_ADAPTIVE),
     Key("controller", "sigma", "number", 0.0, "1/s", "leakage of the estimate back toward its start", when=_ADAPTIVE),
-    Key("controller", "nearest_physical", "number", None, "", "start from the nearest physical model, with this smallest "
-        "pseudo-inertia eigenvalue; not set: the robot's parameters", when=_ADAPTIVE, positive=True),
+    Key("controller", "nearest_physical", "number", None, "kg m^2", "start the adapted bodies from their nearest physical "
+        "model, with this smallest eigenvalue of the second moment about the centre of mass (at most m (1 m)^2: "
+        "adaptive.nearest_physical); the other bodies keep the robot's parameters; not set: the robot's parameters",
+        when=_ADAPTIVE, positive=True),
     # [trajectory]
     Key("trajectory", "type", "string", REQUIRED, "", "the desired motion", choices=TRAJECTORIES),
     Key("trajectory", "joint_values", "numbers", [], "rad", "values of the task's joint coordinates",
@@ -624,7 +628,15 @@ def _adaptive(t: _Table, robot: Robot, dt: float, kind: str):
     kw["dead_zone"], kw["sigma"] = t.get("dead_zone"), t.get("sigma")
     floor = t.get("nearest_physical")
     if floor is not None:
-        kw["theta0"] = adaptive.nearest_physical(robot.inertial_parameters(), floor)
+        # only the bodies that adapt start from their nearest physical model: the others are the fixed model
+        links = _core.body_links(robot._core)
+        chosen = list(range(len(links))) if kw["bodies"] is None else adaptive._body_indices(kw["bodies"], len(links), links)
+        if not chosen:
+            raise ScenarioFileError(f"{t.key('nearest_physical')}: applies to the adapted bodies, and bodies = [] adapts none")
+        try:
+            kw["theta0"] = adaptive.nearest_physical(robot.inertial_parameters(), floor, bodies=chosen)
+        except ValueError as e:  # the floor's bound: name the key
+            raise ScenarioFileError(f"{t.key('nearest_physical')}: {e}") from None
     t.done()
     cls = adaptive.AdaptiveGTC if kind == "adaptive_gtc" else adaptive.AdaptiveSlotineLi
     return cls(robot, **kw)
