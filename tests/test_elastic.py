@@ -644,3 +644,105 @@ def test_the_pre_run_warning_uses_the_elastic_loop_on_the_elastic_plant():
     stiff_wrist[6] = 3000.0  # the last joint (A6): the lifted loop's radius about 2 (1 diverges)
     with pytest.warns(SampledDataWarning, match="elastic plant .* on joint a6 the lifted loop's spectral radius is [1-9]"):
         gtc.simulate(scenario(stiff_wrist, "elastic"), raise_on_failure=False)
+
+
+# issue 22: finer asked, coarsest given; no bound on work --------------------------------
+
+
+def test_the_work_per_tick_is_estimated_and_bounded_before_the_run():
+    from gtc.simulation.plant import MAX_STEPS_PER_TICK
+
+    assert MAX_STEPS_PER_TICK == _core.MAX_STEPS_PER_TICK == 100000  # documented in elastic_plant.hpp and plant.py
+    robot = gtc.Robot.lwr4plus("cad")
+    table = gtc.ElasticJoints.lwr4plus()
+    assert elastic_plant(robot, table).inner_steps * elastic_plant(robot, table).substeps == 18  # the default's work
+    # a step bound far finer than the spring mode: the substep count (a double) used to overflow the int
+    # (undefined behaviour: one substep, the coarsest); now the count it needs and the bound
+    for omega, count in ((1e-12, r"5\d{12}"), (1e-6, r"5\d{6}")):
+        with pytest.raises(ValueError, match=rf"^max_step_omega: {omega:g} \(h rho <= {omega:g} with omega_max = "
+                                             rf"[\d.]+ rad/s, the stiffest spring mode of stiffness, motor_inertia and "
+                                             rf"the link\) needs {count} substeps per torque-loop period, times 3 "
+                                             rf"torque-loop periods \(torque_rate 3000 Hz, dt = 0.001 s\), is \d+ "
+                                             rf"integrator steps per control period, more than the bound of 100000"):
+            elastic_plant(robot, dataclasses.replace(table, max_step_omega=omega))
+    with pytest.raises(ValueError, match=r"^torque_rate: 1000000000 Hz is 1000000 torque-loop periods per control period dt = "
+                                         r"0.001 s, each at least one integrator step \(a forward dynamics\): more than "
+                                         r"the bound of 100000 steps per control period"):
+        elastic_plant(robot, dataclasses.replace(table, torque_rate=1e9))
+    with pytest.raises(ValueError, match=r"^substeps: 40000 substeps per torque-loop period, times 3 torque-loop periods"):
+        elastic_plant(robot, dataclasses.replace(table, substeps=40000))
+    # simulate refuses before its sampled-data check or the run spend any time
+    with pytest.raises(ValueError, match=r"^max_step_omega: 1e-12 "):
+        gtc.simulate(_exp1_scenario(duration=0.002, elastic=dataclasses.replace(table, max_step_omega=1e-12)))
+    with pytest.raises(ValueError, match=r"^torque_rate: 1000000000 Hz is 1000000 torque-loop periods"):
+        gtc.simulate(_exp1_scenario(duration=0.002, elastic=dataclasses.replace(table, torque_rate=1e9)))
+
+
+def test_counts_beyond_the_core_are_one_clear_error():
+    # substeps = 2**40 used to reach nanobind as a C int (a signature dump)
+    with pytest.raises(ValueError, match=r"^elastic.substeps: expected a whole number <= 100000 \(the work bound"):
+        gtc.ElasticJoints.lwr4plus(substeps=2**40)
+    with pytest.raises(ValueError, match=r"^elastic.encoder_counts: expected a whole number <= 9223372036854775807"):
+        gtc.ElasticJoints.lwr4plus(encoder_counts=2**70)
+    with pytest.raises(ValueError, match=r"^substeps: expected a whole number <= 100000 \(the work bound"):
+        gtc.PlantSpec(substeps=2**40)
+    with pytest.raises(ValueError, match=r"^elastic.substeps: expected a whole number >= 0, got 2.5"):
+        gtc.ElasticJoints.lwr4plus(substeps=2.5)
+
+
+def test_a_refused_torque_rate_is_shown_as_given():
+    robot = gtc.Robot.lwr4plus("cad")
+    # six digits made 999.9999 Hz read "1000 Hz (torque_rate * dt = 1)"
+    with pytest.raises(ValueError, match=r"got 999\.9999 Hz \(torque_rate \* dt = 0\.9999999\d*\)"):
+        elastic_plant(robot, gtc.ElasticJoints.lwr4plus(torque_rate=999.9999))
+    with pytest.raises(ValueError, match=r"^torque_rate: .*got 999\.9999 Hz"):
+        gtc.simulate(_exp1_scenario(duration=0.002, elastic=gtc.ElasticJoints.lwr4plus(torque_rate=999.9999)))
+
+
+def test_stiffness_above_its_bound_is_refused_by_name(tmp_path):
+    from gtc.simulation.plant import MAX_DAMPING, MAX_INERTIA, MAX_STIFFNESS
+
+    assert MAX_STIFFNESS == MAX_DAMPING == 1e12 and MAX_INERTIA == 1e6
+    # used to end in numpy's "Array must not contain infs or NaNs" in the sampled-data check
+    with pytest.raises(ValueError, match=r"^elastic.stiffness: expected at most 1e\+12 Nm/rad .*got 1e\+30"):
+        gtc.ElasticJoints.lwr4plus(stiffness=1e30)
+    with pytest.raises(ValueError, match=r"^elastic.stiffness\[3\]: expected at most 1e\+12 Nm/rad .*got 1e\+30"):
+        gtc.ElasticJoints.lwr4plus(stiffness=[1e4, 1e4, 1e4, 1e30, 1e4, 1e4, 1e4])
+    # the same for the dampers and the inertias (numpy's errors in the analysis, an overflow of B / B_theta)
+    for name, bound in (("damping", r"1e\+12 Nms/rad"), ("torque_damping", r"1e\+12 Nms/rad"),
+                        ("motor_inertia", r"1e\+06 kg m\^2"), ("shaped_inertia", r"1e\+06 kg m\^2")):
+        with pytest.raises(ValueError, match=rf"^elastic.{name}: expected at most {bound} .*got 1e\+300"):
+            gtc.ElasticJoints.lwr4plus(**{name: 1e300})
+    f = tmp_path / "s.toml"
+    f.write_text(_scenario_text('[plant]\nmodel = "elastic"\n[plant.elastic]\nstiffness_scale = 1e20\n'))
+    with pytest.raises(ScenarioFileError, match=r"plant.elastic.stiffness_scale: elastic.stiffness\[0\]: expected at most 1e\+12"):
+        load_scenario(f)
+    # the bounds themselves are accepted, checked (the sampled-data analysis stays finite) and run
+    # (substeps fixed: the automatic count would exceed the work bound)
+    for joints, tracks in ((gtc.ElasticJoints.lwr4plus(stiffness=MAX_STIFFNESS, substeps=1), True),
+                           (gtc.ElasticJoints.lwr4plus(damping=MAX_DAMPING, torque_damping=MAX_DAMPING, substeps=1), False)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SampledDataWarning)
+            r = gtc.simulate(_exp1_scenario(duration=0.003, elastic=joints), raise_on_failure=False)
+        # a run, not numpy's "infs or NaNs": the stiff spring tracks, the dampers may destabilize the torque loop
+        if tracks:
+            assert r.success and np.all(np.isfinite(r.q))
+        else:
+            assert r.success or r.message.startswith(("runaway error", "non-finite state")), r.message
+
+
+def test_scenario_file_lwr_joint_values_only_on_the_lwr(tmp_path):
+    # [plant.elastic] with the default base on a 7-joint arm that is not the LWR took the LWR's values
+    text = _scenario_text('[plant]\nmodel = "elastic"\nrobot = { model = "panda" }\n[plant.elastic]\ntorque_noise_std = 0.05\n')
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    with pytest.raises(ScenarioFileError, match=r"plant.elastic.base: 'lwr4plus' \(the default\) holds the LWR IV\+'s joint "
+                                                r"values, the plant's arm is 'panda' \(7 joints\): use base = \"none\""):
+        load_scenario(f)
+    f.write_text(text.replace("[plant.elastic]\n", '[plant.elastic]\nbase = "lwr4plus"\n'))
+    with pytest.raises(ScenarioFileError, match=r"plant.elastic.base: 'lwr4plus' \(given\) holds"):
+        load_scenario(f)
+    # base = "none" with the values: accepted, as in the Python API
+    f.write_text(text.replace("[plant.elastic]\n", '[plant.elastic]\nbase = "none"\nstiffness = 1e4\nmotor_inertia = 1.0\n'))
+    sc = load_scenario(f)
+    assert np.all(np.asarray(sc.plant.elastic.stiffness) == 1e4) and sc.plant.robot.name == "panda"

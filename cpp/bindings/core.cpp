@@ -933,6 +933,7 @@ NB_MODULE(_core, m) {
           "forward_dynamics"_a = static_cast<int>(gtc::PlantOptions{}.forward_dynamics),
           nb::keep_alive<1, 2>());
 
+  m.attr("MAX_STEPS_PER_TICK") = gtc::kMaxStepsPerTick;
   nb::class_<gtc::ElasticPlant, gtc::PlantInterface>(m, "ElasticPlant")
       .def(
           "__init__",

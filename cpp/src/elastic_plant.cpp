@@ -14,15 +14,13 @@
 namespace gtc {
 namespace {
 
-std::string str(double x) {
-  std::ostringstream os;
-  os << x;
-  return os.str();
-}
+std::string str(double x) { return check::repr(x); }
 
 void require(bool ok, const std::string& message) {
   if (!ok) throw std::invalid_argument(message);
 }
+
+[[noreturn]] void fail(const std::string& message) { throw std::invalid_argument(message); }
 
 // a (nv,) parameter: empty -> fill; else finite and > 0 (positive) or >= 0
 Eigen::VectorXd parameter(const char* name, const Eigen::VectorXd& v, int n, bool positive,
@@ -93,6 +91,12 @@ ElasticPlant::ElasticPlant(const Robot& robot, const PlantOptions& options,
           "torque_rate: expected a rate whose period divides the control period dt = " +
               str(options.dt) + " s (torque_rate * dt a whole number >= 1), got " +
               str(e.torque_rate) + " Hz (torque_rate * dt = " + str(ratio) + ")");
+  // the work bound, before the count becomes an int
+  require(whole <= static_cast<double>(kMaxStepsPerTick),
+          "torque_rate: " + str(e.torque_rate) + " Hz is " + str(whole) +
+              " torque-loop periods per control period dt = " + str(options.dt) +
+              " s, each at least one integrator step (a forward dynamics): more than the bound of " +
+              std::to_string(kMaxStepsPerTick) + " steps per control period (kMaxStepsPerTick)");
   inner_steps_ = static_cast<int>(whole);
   h_inner_ = options.dt / inner_steps_;
   require(std::isfinite(e.torque_noise_std) && e.torque_noise_std >= 0,
@@ -148,9 +152,27 @@ ElasticPlant::ElasticPlant(const Robot& robot, const PlantOptions& options,
     lam_d *= 1.1;
     const double rho = e.integrator == ElasticIntegrator::kRK4 ? std::max(omega_max_, lam_d)
                                                                  : omega_max_;
-    substeps_ = e.substeps > 0
-                    ? e.substeps
-                    : std::max(1, static_cast<int>(std::ceil(h_inner_ * rho / e.max_step_omega)));
+    // the work, counted in doubles before anything is cast: inner periods times substeps
+    const double per_inner =
+        e.substeps > 0 ? static_cast<double>(e.substeps)
+                       : std::max(1.0, std::ceil(h_inner_ * rho / e.max_step_omega));
+    const double per_tick = per_inner * inner_steps_;
+    if (!(per_tick <= static_cast<double>(kMaxStepsPerTick))) {
+      // what sets the step: the stiffest spring mode, or (RK4) the damping rate
+      const std::string rate =
+          rho > omega_max_ ? "the damping rate " + str(rho) + " 1/s of damping over motor_inertia and the link"
+                           : "omega_max = " + str(omega_max_) +
+                                 " rad/s, the stiffest spring mode of stiffness, motor_inertia and the link";
+      const std::string why =
+          e.substeps > 0 ? "substeps: " + std::to_string(e.substeps) + " substeps"
+                         : "max_step_omega: " + str(e.max_step_omega) + " (h rho <= " + str(e.max_step_omega) +
+                               " with " + rate + ") needs " + str(per_inner) + " substeps";
+      fail(why + " per torque-loop period, times " + std::to_string(inner_steps_) +
+           " torque-loop periods (torque_rate " + str(e.torque_rate) + " Hz, dt = " + str(options.dt) +
+           " s), is " + str(per_tick) + " integrator steps per control period, more than the bound of " +
+           std::to_string(kMaxStepsPerTick) + " (kMaxStepsPerTick)");
+    }
+    substeps_ = static_cast<int>(per_inner);
   }
   h_ = h_inner_ / substeps_;
   // trapezoidal constants of the step h

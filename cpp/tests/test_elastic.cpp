@@ -106,6 +106,35 @@ TEST(ElasticPlant, InnerRateAndAutomaticSubsteps) {
   EXPECT_EQ(fast.substeps(), 2);
 }
 
+TEST(ElasticPlant, WorkPerTickIsCountedBeforeAnyCastAndBounded) {
+  const gtc::Robot robot = gtc::Robot::fromUrdfString(kOneLink);
+  gtc::PlantOptions po;
+  gtc::ElasticOptions e = options(1);
+  // a count far above INT_MAX used to be cast to int (undefined behaviour)
+  e.max_step_omega = 1e-12;
+  expectError([&] { gtc::ElasticPlant p(robot, po, e); }, "max_step_omega: 1e-12 (h rho <= 1e-12 with omega_max = ");
+  e = options(1);
+  e.torque_rate = 1e9;
+  expectError([&] { gtc::ElasticPlant p(robot, po, e); },
+              "torque_rate: 1000000000 Hz is 1000000 torque-loop periods per control period dt = 0.001 s");
+  e = options(1);
+  e.substeps = 40000;  // times 3 torque-loop periods
+  expectError([&] { gtc::ElasticPlant p(robot, po, e); }, "substeps: 40000 substeps per torque-loop period, times 3");
+  e.substeps = static_cast<int>(gtc::kMaxStepsPerTick / 3);
+  gtc::ElasticPlant at_bound(robot, po, e);
+  EXPECT_EQ(at_bound.substeps() * at_bound.innerSteps(), 99999);
+  // a refused rate is shown as given, not rounded to six digits
+  e = options(1);
+  e.torque_rate = 999.9999;
+  expectError([&] { gtc::ElasticPlant p(robot, po, e); }, "torque_rate: expected a rate whose period divides");
+  try {
+    gtc::ElasticPlant p(robot, po, e);
+  } catch (const std::invalid_argument& err) {
+    EXPECT_NE(std::string(err.what()).find("got 999.9999 Hz (torque_rate * dt = 0.9999999"), std::string::npos)
+        << err.what();
+  }
+}
+
 // two inertias I (link) and B (motor) on a spring-damper, no torque loop
 // (B_theta = B, D = 0: tau_m = u = 0): the relative angle d = theta - q obeys
 // d'' + 2 z w d' + w^2 d = 0 with w^2 = K (1/I + 1/B), 2 z w = D_J (1/I + 1/B),

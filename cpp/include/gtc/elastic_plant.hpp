@@ -92,6 +92,14 @@
 // energy, and stays stable for any D_J; for the closed loop against its floor of
 // one forward dynamics per substep see python benchmarks/elastic.py.
 //
+// Work: a control period costs inner_steps * substeps integrator steps (one
+// forward dynamics each for the trapezoidal rule, four for RK4; about 1 us per
+// forward dynamics on a 7-joint arm). The count is estimated at construction and
+// a plant above kMaxStepsPerTick = 100000 steps per control period (about 0.1 s of
+// computing per tick, minutes per simulated second) is refused, naming
+// torque_rate, substeps or max_step_omega with the count it would need; the
+// default LWR set takes 18.
+//
 // All options are validated at construction (std::invalid_argument naming
 // the field); reset() and step() are noexcept and allocation-free; the noise
 // comes from a seeded std::mt19937_64 (same seed, same run).
@@ -119,6 +127,10 @@ enum class ElasticIntegrator : int {
   kTrapezoidal = 0,  // implicit spring-damper, one CRBA + Cholesky per substep
   kRK4 = 1,          // explicit, 4 forward dynamics per substep
 };
+
+// the bound on the work of one control period: integrator steps (torque-loop
+// periods per control period times substeps per torque-loop period), see above
+constexpr long kMaxStepsPerTick = 100000;
 
 struct ElasticOptions {
   // the joints

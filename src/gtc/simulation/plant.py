@@ -33,7 +33,7 @@ from typing import Optional, Sequence, Union
 import numpy as np
 
 from .. import _checks
-from .._core import ModelError
+from .._core import MAX_STEPS_PER_TICK, ModelError
 from ..models.robot import Robot
 
 Vec = Union[float, Sequence[float], np.ndarray]
@@ -50,6 +50,40 @@ MODELS = ("rigid", "elastic")
 POSITION_SENSORS = ("motor", "link")
 TORQUE_DERIVATIVES = ("filtered_difference", "true")
 ELASTIC_INTEGRATORS = ("trapezoidal", "rk4")
+# the work bound of both plants: integrator steps per control period (the rigid
+# plant's substeps; the elastic plant's torque-loop periods times its substeps,
+# checked when it is built, where dt is known). Each step is at least one forward
+# dynamics (about 1 us on a 7-joint arm), so the bound is about 0.1 s of
+# computing per control tick; gtc::kMaxStepsPerTick in elastic_plant.hpp
+# MAX_STEPS_PER_TICK = 100000 (imported from the core)
+# encoder_counts is a 64-bit integer in the core
+_MAX_COUNTS = 2**63 - 1
+# the stiffest joint spring [Nm/rad]: 100 Nm deflect it by 1e-10 rad, rigid for every
+# purpose of a simulation (use model="rigid" with the rotor inertia as armature); and
+# the strongest joint or torque-loop damper [Nms/rad], for the same reason (100 Nm move
+# it at 1e-10 rad/s). The bounds keep the spring mode's analysis finite (the sampled-data
+# check's lifted loop, expm of K_J h / B and D_J h / B: numpy's "infs or NaNs" above them)
+MAX_STIFFNESS = 1e12
+MAX_DAMPING = 1e12
+# the heaviest motor (B = N^2 J_m, reflected) or shaped inertia [kg m^2]: a million times
+# the LWR's, beyond any joint; above it the torque loop's gain B / B_theta overflows
+MAX_INERTIA = 1e6
+_BOUNDED = {"stiffness": (MAX_STIFFNESS, "Nm/rad", "MAX_STIFFNESS: stiffer is rigid for every purpose; use model='rigid' "
+                          "with the rotor inertia as armature"),
+            "damping": (MAX_DAMPING, "Nms/rad", "MAX_DAMPING: a stronger damper locks the joint for every purpose"),
+            "torque_damping": (MAX_DAMPING, "Nms/rad", "MAX_DAMPING: a stronger damper locks the joint for every purpose"),
+            "motor_inertia": (MAX_INERTIA, "kg m^2", "MAX_INERTIA: beyond any joint's rotor"),
+            "shaped_inertia": (MAX_INERTIA, "kg m^2", "MAX_INERTIA: beyond any joint's rotor")}
+
+
+def _bounded_whole(name: str, v, minimum: int, maximum: int, why: str) -> int:
+    """A whole number in [minimum, maximum] (ValueError naming `name`; `why` says what the maximum is)."""
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer, float, np.floating)) \
+            or (isinstance(v, (float, np.floating)) and not np.isfinite(v)) or int(v) != v or v < minimum:
+        raise ValueError(f"{name}: expected a whole number >= {minimum}, got {_checks.show(v)}")
+    if v > maximum:
+        raise ValueError(f"{name}: expected a whole number <= {maximum} ({why}), got {_checks.show(v)}")
+    return int(v)
 
 
 def _nonneg_values(name: str, x, strict: bool = False) -> None:
@@ -179,14 +213,15 @@ class ElasticJoints:
             v = getattr(self, name)
             if v not in choices:
                 raise ValueError(f"elastic.{name}: expected one of {', '.join(map(repr, choices))}, got {v!r}")
+        for name in _BOUNDED:
+            _upper_bound(name, getattr(self, name))
         _finite_number("elastic.torque_rate", self.torque_rate)
         _finite_number("elastic.torque_noise_std", self.torque_noise_std, positive=False)
         _finite_number("elastic.torque_derivative_cutoff", self.torque_derivative_cutoff)
         _finite_number("elastic.max_step_omega", self.max_step_omega)
-        for name in ("encoder_counts", "substeps"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or int(v) != v or v < 0:
-                raise ValueError(f"elastic.{name}: expected a whole number >= 0, got {v!r}")
+        _bounded_whole("elastic.encoder_counts", self.encoder_counts, 0, _MAX_COUNTS, "the core's 64-bit integer")
+        _bounded_whole("elastic.substeps", self.substeps, 0, MAX_STEPS_PER_TICK,
+                       "the work bound: integrator steps per control period, gtc.simulation.plant.MAX_STEPS_PER_TICK")
         if self.motor_friction is not None and not isinstance(self.motor_friction, Friction):
             raise ValueError(f"elastic.motor_friction: expected a gtc.Friction, got {type(self.motor_friction).__name__}")
 
@@ -209,6 +244,8 @@ class ElasticJoints:
     def arrays(self, n: int) -> dict:
         """The per-joint parameters as checked (n,) arrays (messages name elastic.<field>[i])."""
         fr = self.motor_friction
+        for name in _BOUNDED:
+            _upper_bound(name, getattr(self, name))
         return {
             "stiffness": _positive("elastic.stiffness", self.stiffness, n),
             "motor_inertia": _positive("elastic.motor_inertia", self.motor_inertia, n),
@@ -219,6 +256,23 @@ class ElasticJoints:
             "torque_damping": _nonneg("elastic.torque_damping", self.torque_damping, n),
             "gear_ratio": _positive("elastic.gear_ratio", self.gear_ratio, n),
         }
+
+
+def _upper_bound(field: str, x) -> None:
+    """Refuse an elastic.<field> value above its bound in _BOUNDED (a value check only:
+    shapes, signs and types are arrays()'s)."""
+    maximum, unit, why = _BOUNDED[field]
+    if np.iscomplexobj(x):
+        return  # not real numbers: arrays() names it
+    try:
+        v = np.asarray(x, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        return  # not numbers: arrays() names it
+    big = np.flatnonzero(v > maximum)
+    if big.size:
+        i = int(big[0])
+        raise ValueError(f"elastic.{field}{'' if np.ndim(x) == 0 else f'[{i}]'}: expected at most {maximum:g} {unit} "
+                         f"(gtc.simulation.plant.{why}), got {v[i]:g}")
 
 
 def _is_lwr4plus(robot: Robot) -> bool:
@@ -256,7 +310,8 @@ class PlantSpec:
             raise ValueError(f"forward_dynamics: applies to the 'pinocchio' engine only, got {self.forward_dynamics!r} with engine 'mujoco'")
         for name in ("mass_scale", "inertia_scale"):
             _checks.finite_number(name, getattr(self, name), minimum=0.0, strict=True)
-        _checks.whole("substeps", self.substeps, 1)
+        _bounded_whole("substeps", self.substeps, 1, MAX_STEPS_PER_TICK,
+                       "the work bound: integrator steps per control period, gtc.simulation.plant.MAX_STEPS_PER_TICK")
         if not isinstance(self.torque_limits, bool) and self.torque_limits is not None:
             _nonneg_values("torque_limits", self.torque_limits, strict=True)  # [Nm]: a limit of 0 allows no torque
         if self.model not in MODELS:

@@ -683,6 +683,9 @@ def simulate(scenario: Scenario, *, raise_on_failure: bool = True, memory_limit:
     plant_robot = sc.plant.plant_robot(robot)
     if plant_robot.nv != n:
         raise ValueError(f"plant.robot: expected {n} joints like the controller's model, got {plant_robot.nv}")
+    # the core plant first: it checks its options and estimates its work per tick (the elastic
+    # plant's torque-loop periods times substeps, gtc::kMaxStepsPerTick) before a check or the run costs time
+    plant = None if sc.plant.engine == "mujoco" else _plant_core(sc, plant_robot, q0)
     if check_gains:
         check_sampled_data(sc, plant_robot)
     tau_ext = np.ascontiguousarray(joint_torque_table(plant_robot, sc.disturbances, t))
@@ -700,7 +703,6 @@ def simulate(scenario: Scenario, *, raise_on_failure: bool = True, memory_limit:
         plant.reset(q0, qd0)
         log = _python_rollout(sc, plant, observer, q_des, qd_des, qdd_des, tau_ext)
     else:
-        plant = _plant_core(sc, plant_robot, q0)
         plant.reset(q0, qd0)
         native = isinstance(sc.controller, (GTC, _Baseline, TaskGTC, AdaptiveGTC)) and sc.controller.robot is robot
         native = native and not (isinstance(sc.controller, GTC) and sc.controller._beta_fn is not None)

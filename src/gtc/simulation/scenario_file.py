@@ -672,7 +672,9 @@ def _trajectory(t: _Table, n: int, duration: float):
     return tr
 
 
-def _plant(t: _Table, n: int, base: Path) -> plant.PlantSpec:
+def _plant(t: _Table, robot: Robot, base: Path) -> plant.PlantSpec:
+    """[plant] for the controller's `robot` (the plant's arm unless [plant] robot is given)."""
+    n = robot.nv
     t.sizes["n"] = n
     kw = {}
     if t.has("robot"):
@@ -700,15 +702,20 @@ def _plant(t: _Table, n: int, base: Path) -> plant.PlantSpec:
     if t.has("elastic"):
         if kw.get("model") != "elastic":
             raise ScenarioFileError(f"{t.key('elastic')}: needs model = \"elastic\" in the same table")
-        kw["elastic"] = _elastic(t.get("elastic"), n)
+        kw["elastic"] = _elastic(t.get("elastic"), kw.get("robot", robot))
     t.done()
     return plant.PlantSpec(**kw)
 
 
-def _elastic(t: _Table, n: int) -> plant.ElasticJoints:
+def _elastic(t: _Table, plant_robot: Robot) -> plant.ElasticJoints:
+    """[plant.elastic] for the plant's arm: base = "lwr4plus" (the default) only on the LWR IV+,
+    as PlantSpec.elastic_joints (the table's values are that arm's)."""
+    n = plant_robot.nv
     base = t.get("base")
-    if base == "lwr4plus" and n != 7:
-        raise ScenarioFileError(f"{t.key('base')}: 'lwr4plus' has values for 7 joints, the robot has {n}: use base = \"none\"")
+    if base == "lwr4plus" and not plant._is_lwr4plus(plant_robot):
+        given = "the default" if not t.has("base") else "given"
+        raise ScenarioFileError(f"{t.key('base')}: 'lwr4plus' ({given}) holds the LWR IV+'s joint values, the plant's arm is "
+                                f"{plant_robot.name!r} ({n} joints): use base = \"none\" with stiffness and motor_inertia")
     kw = {}
     for k in ("stiffness", "motor_inertia"):
         if base == "none" or t.has(k):
@@ -742,7 +749,10 @@ def _elastic(t: _Table, n: int) -> plant.ElasticJoints:
     except ValueError as e:  # a library check: name the table
         raise ScenarioFileError(f"{t.path}: {e}") from None
     if scale != 1.0:
-        ej = dataclasses.replace(ej, stiffness=ej.arrays(n)["stiffness"] * scale)
+        try:
+            ej = dataclasses.replace(ej, stiffness=ej.arrays(n)["stiffness"] * scale)
+        except ValueError as e:  # e.g. the scaled stiffness above its bound
+            raise ScenarioFileError(f"{t.key('stiffness_scale')}: {e}") from None
     return ej
 
 
@@ -797,7 +807,7 @@ def load_scenario(path, *, duration=None) -> Scenario:
             q0 = top.get("q0")
         ctrl = _controller(top.get("controller"), robot, dt)
         traj = _trajectory(top.get("trajectory"), robot.nv, file_duration)
-        plant_spec = _plant(top.get("plant"), robot.nv, path.parent) if top.has("plant") else plant.PlantSpec()
+        plant_spec = _plant(top.get("plant"), robot, path.parent) if top.has("plant") else plant.PlantSpec()
         dist = top.get("disturbances")
         if not isinstance(dist, list):
             raise ScenarioFileError(f"disturbances: expected an array of tables ([[disturbances]]), got {dist!r}")
