@@ -661,23 +661,32 @@ def test_frozen_natural_steps_reach_the_result_and_warn(tmp_path):
     # a gain 1/gamma far too large for dt: the exponential map's steps all leave the cone
     for robot in (None, gtc.Robot.lwr4plus()):  # the C++ rollout and the Python loop
         sc = _frozen_scenario(1e-6, robot)
-        with pytest.warns(AdaptationWarning, match=r"frozen: (\d+) of the natural law's (\d+) steps were not taken "
-                                                   r"\(frozen_steps.*the estimate never moved: nothing adapted.*raise gamma"):
+        with pytest.warns(AdaptationWarning, match=r"frozen: 29 of the natural law's 30 steps were not taken "
+                                                   r"\(frozen_steps.*the law does not adapt.*raise gamma"):
             r = gtc.simulate(sc)
-        assert r.success and r.frozen_steps >= 29  # every step but the first (s = 0 at the start: a step of nothing)
-        assert r.metrics["frozen_steps"] == r.frozen_steps and r.metrics["adapting"] is False
+        # every step but the first (s = 0 at the start: a step of nothing, the estimate exactly kept)
+        assert r.success and r.adaptation_steps == (30, 29)
+        assert (r.metrics["adaptation_steps"], r.metrics["frozen_steps"], r.metrics["adapting"]) == (30, 29, False)
         assert np.array_equal(r.pi_hat[-1], r.pi_hat[0])
-    # the result folder keeps the count
+    # the result folder keeps the counts
     r.save(tmp_path / "run")
     back = gtc.Result.load(tmp_path / "run")
-    assert back.frozen_steps == r.frozen_steps and back.metrics["adapting"] is False
+    assert back.adaptation_steps == (30, 29) and back.metrics["adapting"] is False
+    # the case: the example with gamma = 1e-6 and its measurement noise; the first step (a small s)
+    # jumps, every other step freezes: not adapting either
+    from gtc.simulation.scenario_file import load_scenario
+
+    sc = load_scenario(_toml(tmp_path, [("gamma = 0.5", "gamma = 1e-6")]), duration=0.1)
+    with pytest.warns(AdaptationWarning, match=r"99 of the natural law's 100 steps were not taken.*does not adapt"):
+        r = gtc.simulate(sc)
+    assert r.success and r.metrics["frozen_steps"] == 99 and r.metrics["adapting"] is False
     # a sane gain: no frozen step, no warning, and the estimate moves
     import warnings
 
     with warnings.catch_warnings():
         warnings.simplefilter("error", AdaptationWarning)
         ok = gtc.simulate(_frozen_scenario(0.5))
-    assert ok.frozen_steps == 0 and ok.metrics["frozen_steps"] == 0 and ok.metrics["adapting"] is True
+    assert ok.adaptation_steps == (30, 0) and ok.metrics["frozen_steps"] == 0 and ok.metrics["adapting"] is True
     # the controller's own counters: the steps tried and those not taken, back to 0 at reset
     ctrl = _frozen_scenario(1e-6).controller
     x = dict(q=np.full(7, 0.3), qd=np.full(7, 0.2), q_des=np.zeros(7), qd_des=np.zeros(7), qdd_des=np.zeros(7))

@@ -58,8 +58,8 @@ class SampledDataWarning(UserWarning):
 
 class AdaptationWarning(UserWarning):
     """simulate(): steps of an adaptive law were not taken (AdaptiveGTC.frozen_steps:
-    the natural law with a gain 1/gamma far too large for dt); when every step
-    froze nothing adapted and Result.metrics["adapting"] is False."""
+    the natural law with a gain 1/gamma far too large for dt); when most steps
+    froze the law no longer adapts and Result.metrics["adapting"] is False."""
 
 
 class SimulationError(RuntimeError):
@@ -162,8 +162,8 @@ class Result:
     # adaptive runs (AdaptiveGTC): the estimate used at each tick, (T, p), and its labels
     pi_hat: Optional[np.ndarray] = None
     parameter_names: Optional[tuple] = None
-    # adaptive runs: the law's steps not taken over the run (AdaptiveGTC.frozen_steps)
-    frozen_steps: Optional[int] = None
+    # adaptive runs: (steps tried, steps not taken) over the run (AdaptiveGTC.adaptation_steps, .frozen_steps)
+    adaptation_steps: Optional[tuple] = None
     # elastic plant (PlantSpec(model="elastic")): the motor side per tick; None for a rigid plant
     theta: Optional[np.ndarray] = None  # motor position at the joint [rad]
     theta_d: Optional[np.ndarray] = None  # [rad/s]
@@ -210,11 +210,15 @@ class Result:
         ticks can be missed; "ticks" counts the logged rows. saturated_ticks
         counts every control tick of the run.
 
-        Adaptive runs (pi_hat logged) add frozen_steps (the law's steps not taken,
-        AdaptiveGTC.frozen_steps) and adapting: whether the estimate moved at all
-        over the logged ticks (False when every step froze, or in a dead zone that
-        was never left); a sweep should count a point with adapting False as
-        not adapting rather than as a working adaptive controller."""
+        Adaptive runs (pi_hat logged) add adaptation_steps (the law's steps tried:
+        per tick one per adapted block, natural law, or one, gradient law),
+        frozen_steps (those not taken: AdaptiveGTC.frozen_steps, 0 for sane gains)
+        and adapting: False when the estimate never moved over the logged ticks (in
+        a dead zone never left, or every step frozen) or most of its steps froze
+        (frozen_steps > adaptation_steps / 2: the law stopped, whatever its first
+        steps did). A sweep should count a point with adapting False (or any
+        frozen step: a gain beyond what dt resolves) as not a working adaptive
+        controller."""
         e, ed = self.q_err, self.qd_err
         ne, ned = np.linalg.norm(e, axis=1), np.linalg.norm(ed, axis=1)
         rms = lambda x: float(np.sqrt(np.mean(x**2))) if x.size else math.nan
@@ -238,8 +242,9 @@ class Result:
         }
 
     def _adaptive_metrics(self) -> dict:
-        moved = bool(len(self.pi_hat)) and bool(np.any(self.pi_hat != self.pi_hat[0]))
-        return {"frozen_steps": int(self.frozen_steps or 0), "adapting": moved}
+        tried, frozen = self.adaptation_steps or (0, 0)
+        return {"adaptation_steps": int(tried), "frozen_steps": int(frozen),
+                "adapting": _adapting(self.pi_hat, tried, frozen)}
 
     def _task_metrics(self) -> dict:
         labels = list(self.task_labels)
@@ -322,8 +327,8 @@ class Result:
             meta["task_labels"] = np.array(self.task_labels, dtype=str)
         if self.parameter_names is not None:
             meta["parameter_names"] = np.array(self.parameter_names, dtype=str)
-        if self.frozen_steps is not None:
-            meta["frozen_steps"] = np.array(int(self.frozen_steps))
+        if self.adaptation_steps is not None:
+            meta["adaptation_steps"] = np.array(self.adaptation_steps, dtype=np.int64)
         return dict(meta, **self.arrays())
 
     def _write(self, directory: Path, *, csv: bool = True, compress: bool = False, plot: bool = False,
@@ -392,7 +397,7 @@ class Result:
             replay_info=load_replay_info(directory),
             pi_hat=data.get("pi_hat"),
             parameter_names=tuple(str(x) for x in data["parameter_names"]) if "parameter_names" in data else None,
-            frozen_steps=int(data["frozen_steps"]) if "frozen_steps" in data else None,
+            adaptation_steps=tuple(int(x) for x in data["adaptation_steps"]) if "adaptation_steps" in data else None,
             **{k: data.get(k) for k in cls.ELASTIC_ARRAYS},
         )
 
@@ -720,6 +725,7 @@ def simulate(scenario: Scenario, *, raise_on_failure: bool = True, memory_limit:
         log = dict(log, parameter_names=tuple(sc.controller.parameter_names))
         if "frozen_steps" not in log:  # the Python loop stepped the controller itself (reset above)
             log.update(frozen_steps=sc.controller.frozen_steps, adaptation_steps=sc.controller.adaptation_steps)
+        log["adaptation_steps"] = (int(log["adaptation_steps"]), int(log.pop("frozen_steps")))
         log = _diverged_estimate(log, sc.dt)
         _warn_frozen(sc, log)
     return _result(sc, log, raise_on_failure)
@@ -729,18 +735,23 @@ def _warn_frozen(sc: Scenario, log: dict) -> None:
     """AdaptationWarning when steps of the law were not taken (frozen) in the run."""
     import warnings
 
-    frozen, steps = int(log["frozen_steps"]), int(log["adaptation_steps"])
+    steps, frozen = log["adaptation_steps"]
     if frozen == 0:
         return
     ctrl = sc.controller
-    pi_hat = log.get("pi_hat")
-    moved = pi_hat is not None and len(pi_hat) and bool(np.any(pi_hat != pi_hat[0]))
-    every = "" if moved else "; the estimate never moved: nothing adapted (Result.metrics['adapting'] is False)"
+    every = "" if _adapting(log.get("pi_hat"), steps, frozen) else \
+        "; the law does not adapt (Result.metrics['adapting'] is False)"
     warnings.warn(
         f"{sc.name}: {frozen} of the {ctrl.law} law's {steps} steps were not taken (frozen_steps; one step per adapted "
         f"block and tick){every}: a step freezes when the gain 1/gamma is so large for dt = {sc.dt:g} s that it would "
         f"leave the physically consistent cone (gamma = {_gains(ctrl.gamma)}): raise gamma",
         AdaptationWarning, stacklevel=3)
+
+
+def _adapting(pi_hat, tried: int, frozen: int) -> bool:
+    """The estimate moved over the logged ticks, and at most half of the law's steps froze."""
+    moved = pi_hat is not None and len(pi_hat) > 0 and bool(np.any(pi_hat != pi_hat[0]))
+    return moved and not frozen > tried / 2
 
 
 def _gains(g: np.ndarray) -> str:
@@ -876,7 +887,7 @@ def _result(sc: Scenario, log: dict, raise_on_failure: bool) -> Result:
         saturated_ticks_per_joint=np.asarray(log["saturated_ticks_per_joint"]),
         name=sc.name,
         **{k: log.get(k) for k in ("x", "xd", "x_des", "xd_des", "x_err", "task_labels", "replay_info", "pi_hat",
-                                   "parameter_names", "frozen_steps")},
+                                   "parameter_names", "adaptation_steps")},
         log_every=int(sc.log_every),
         **{k: None if log.get(k) is None else np.asarray(log[k]) for k in Result.ELASTIC_ARRAYS},
     )
