@@ -50,14 +50,12 @@ MODELS = ("rigid", "elastic")
 POSITION_SENSORS = ("motor", "link")
 TORQUE_DERIVATIVES = ("filtered_difference", "true")
 ELASTIC_INTEGRATORS = ("trapezoidal", "rk4")
-# the work bound of both plants: integrator steps per control period (the rigid
-# plant's substeps; the elastic plant's torque-loop periods times its substeps,
-# checked when it is built, where dt is known). Each step is at least one forward
-# dynamics (about 1 us on a 7-joint arm), so the bound is about 0.1 s of
-# computing per control tick; gtc::kMaxStepsPerTick in elastic_plant.hpp
-# MAX_STEPS_PER_TICK = 100000 (imported from the core)
-# encoder_counts is a 64-bit integer in the core
-_MAX_COUNTS = 2**63 - 1
+# MAX_STEPS_PER_TICK (100000, gtc::kMaxStepsPerTick in elastic_plant.hpp): the work
+# bound of both plants, integrator steps per control period (the rigid plant's
+# substeps; the elastic plant's torque-loop periods times its substeps, checked when
+# it is built, where dt is known). Each step is at least one forward dynamics (about
+# 1 us on a 7-joint arm): about 0.1 s of computing per control tick at the bound.
+_MAX_COUNTS = 2**63 - 1  # encoder_counts is a 64-bit integer in the core
 # the stiffest joint spring [Nm/rad]: 100 Nm deflect it by 1e-10 rad, rigid for every
 # purpose of a simulation (use model="rigid" with the rotor inertia as armature); and
 # the strongest joint or torque-loop damper [Nms/rad], for the same reason (100 Nm move
@@ -65,8 +63,9 @@ _MAX_COUNTS = 2**63 - 1
 # check's lifted loop, expm of K_J h / B and D_J h / B: numpy's "infs or NaNs" above them)
 MAX_STIFFNESS = 1e12
 MAX_DAMPING = 1e12
-# the heaviest motor (B = N^2 J_m, reflected) or shaped inertia [kg m^2]: a million times
-# the LWR's, beyond any joint; above it the torque loop's gain B / B_theta overflows
+# the heaviest motor (B = N^2 J_m, reflected) or shaped inertia [kg m^2], beyond any
+# joint's (the LWR's are 1.2 to 3.4); far above it the torque loop's gain B / B_theta
+# and the analysis overflow
 MAX_INERTIA = 1e6
 _BOUNDED = {"stiffness": (MAX_STIFFNESS, "Nm/rad", "MAX_STIFFNESS: stiffer is rigid for every purpose; use model='rigid' "
                           "with the rotor inertia as armature"),
