@@ -236,6 +236,38 @@ TEST(Adaptive, AnEmptyAdaptedSetIsRefusedNotEveryBody) {
   expectThrowContaining([&] { gtc::AdaptiveController(robot, gtcGains(n), o); }, "adapted: empty, nothing would adapt");
 }
 
+TEST(Regressor, NearestPhysicalRefusesAFloorBeyondTheBodysSize) {
+  const gtc::Robot robot = gtc_test::panda();
+  const int N = gtc::numBodies(robot);
+  gtc::RegressorColumns cols;
+  const VectorXd pi = gtc::inertialParameters(robot, cols).head(10 * N);
+  // 1e6 kg m^2 would spread a body's mass kilometres from its centre of mass
+  expectThrowContaining([&] { gtc::nearestPhysical(pi, 1e6); }, "min_eigenvalue: 1000000 kg m^2 would spread body 0");
+  expectThrowContaining([&] { gtc::nearestPhysical(pi, 1e-4, 0.0); }, "max_radius: expected a finite value > 0 [m]");
+  // a small floor is a small change, and a floor every body is above changes nothing
+  const VectorXd fixed = gtc::nearestPhysical(pi, 1e-5);
+  EXPECT_LT((fixed - pi).cwiseAbs().maxCoeff(), 1e-3);
+  EXPECT_EQ(gtc::nearestPhysical(fixed, 1e-9), fixed);
+}
+
+TEST(Adaptive, AnOverflowingTorqueIsANonFiniteResultAndNoStep) {
+  const gtc::Robot robot = gtc_test::panda();
+  const int n = 7, N = 7;
+  gtc::AdaptationOptions o;
+  o.Gamma = MatrixXd::Identity(10 * N, 10 * N);
+  gtc::RegressorColumns cols;
+  cols.armature = true;
+  VectorXd theta0 = gtc::inertialParameters(robot, cols);
+  theta0[10 * N] = 1e308;  // armature of joint 1: finite, but its qdd_ref = -20 qd_err times it overflows
+  gtc::AdaptiveController c(robot, gtcGains(n), o, theta0);
+  const VectorXd q = VectorXd::Constant(n, 0.3), qd = VectorXd::Constant(n, 1.0), z = VectorXd::Zero(n);
+  VectorXd tau(n);
+  EXPECT_EQ(c.torque(q, qd, z, z, z, tau), gtc::Status::kNonFiniteResult);
+  EXPECT_EQ(tau, VectorXd::Zero(n));
+  EXPECT_EQ(c.parameters(), theta0);  // no step
+  EXPECT_EQ(c.adaptationSteps(), 0);
+}
+
 TEST(Adaptive, TheLeakIsItsExactFlowForAnySigmaDt) {
   // in the dead zone only the leak acts: theta_hat - theta0 -> exp(-sigma dt) (theta_hat - theta0),
   // also at sigma dt = 5 (explicit Euler: times -4); the counters count the steps tried
