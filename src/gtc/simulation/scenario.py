@@ -57,6 +57,12 @@ class SampledDataWarning(UserWarning):
     the check was skipped (its work, growing with the delay, above tuning.SAMPLED_DATA_WORK_LIMIT)."""
 
 
+class AdaptationWarning(UserWarning):
+    """simulate(): steps of an adaptive law were not taken (AdaptiveGTC.frozen_steps:
+    the natural law with a gain 1/gamma far too large for dt); when most steps
+    froze the law no longer adapts and Result.metrics["adapting"] is False."""
+
+
 class SimulationError(RuntimeError):
     """A rollout that stopped (non-finite state, runaway error, controller
     error); `.result` holds the log up to that point."""
@@ -273,6 +279,8 @@ class Result:
     # adaptive runs (AdaptiveGTC): the estimate used at each tick, (T, p), and its labels
     pi_hat: Optional[np.ndarray] = None
     parameter_names: Optional[tuple] = None
+    # adaptive runs: (steps tried, steps not taken) over the run (AdaptiveGTC.adaptation_steps, .frozen_steps)
+    adaptation_steps: Optional[tuple] = None
     # elastic plant (PlantSpec(model="elastic")): the motor side per tick; None for a rigid plant
     theta: Optional[np.ndarray] = None  # motor position at the joint [rad]
     theta_d: Optional[np.ndarray] = None  # [rad/s]
@@ -339,7 +347,17 @@ class Result:
         Computed from the logged ticks: with log_every = N that is every N-th
         tick and the last one (or the failure tick), so a peak between logged
         ticks can be missed; "ticks" counts the logged rows. saturated_ticks
-        counts every control tick of the run."""
+        counts every control tick of the run.
+
+        Adaptive runs (pi_hat logged) add adaptation_steps (the law's steps tried:
+        per tick one per adapted block, natural law, or one, gradient law),
+        frozen_steps (those not taken: AdaptiveGTC.frozen_steps, 0 for sane gains)
+        and adapting: False when the estimate never moved over the logged ticks (in
+        a dead zone never left, or every step frozen) or most of its steps froze
+        (frozen_steps > adaptation_steps / 2: the law stopped, whatever its first
+        steps did). A sweep should count a point with adapting False (or any
+        frozen step: a gain beyond what dt resolves) as not a working adaptive
+        controller."""
         e, ed = self.q_err, self.qd_err
         ne, ned = np.linalg.norm(e, axis=1), np.linalg.norm(ed, axis=1)
         rms = lambda x: float(np.sqrt(np.mean(x**2))) if x.size else math.nan
@@ -359,7 +377,13 @@ class Result:
             "log_every": int(self.log_every),
             "success": bool(self.success),
             **(self._task_metrics() if self.x is not None else {}),
+            **(self._adaptive_metrics() if self.pi_hat is not None else {}),
         }
+
+    def _adaptive_metrics(self) -> dict:
+        tried, frozen = self.adaptation_steps or (0, 0)
+        return {"adaptation_steps": int(tried), "frozen_steps": int(frozen),
+                "adapting": _adapting(self.pi_hat, tried, frozen)}
 
     def _task_metrics(self) -> dict:
         labels = list(self.task_labels)
@@ -445,6 +469,8 @@ class Result:
         for _, labels in self.OPTIONAL_GROUPS.values():
             if labels is not None and getattr(self, labels) is not None:
                 meta[labels] = np.array(getattr(self, labels), dtype=str)
+        if self.adaptation_steps is not None:
+            meta["adaptation_steps"] = np.array(self.adaptation_steps, dtype=np.int64)
         return dict(meta, **self.arrays())
 
     # the metadata of results.npz (besides the arrays): every one required by load
@@ -541,6 +567,11 @@ class Result:
             kw.update({k: data.get(k) for k in names})
             if label:
                 kw[label] = labels(label) if present else None
+        steps = data.get("adaptation_steps")
+        if steps is not None and steps.shape != (2,):
+            raise ValueError(f"directory: '{path}' is not a valid gtc result: adaptation_steps has shape {steps.shape}, "
+                             "expected (2,) (tried, frozen)")
+        kw["adaptation_steps"] = None if steps is None else tuple(int(x) for x in steps)
         result = cls(**kw, replay_info=load_replay_info(directory), **_load_hardware(Path(directory)))
         result._check_loaded(path)
         return result
@@ -874,6 +905,9 @@ def simulate(scenario: Scenario, *, raise_on_failure: bool = True, memory_limit:
     plant_robot = sc.plant.plant_robot(robot)
     if plant_robot.nv != n:
         raise ValueError(f"plant.robot: expected {n} joints like the controller's model, got {plant_robot.nv}")
+    # the core plant first: it checks its options and estimates its work per tick (the elastic
+    # plant's torque-loop periods times substeps, gtc::kMaxStepsPerTick) before a check or the run costs time
+    plant = None if sc.plant.engine == "mujoco" else _plant_core(sc, plant_robot, q0)
     if check_gains:
         check_sampled_data(sc, plant_robot)
     tau_ext = np.ascontiguousarray(joint_torque_table(plant_robot, sc.disturbances, t))
@@ -891,7 +925,6 @@ def simulate(scenario: Scenario, *, raise_on_failure: bool = True, memory_limit:
         plant.reset(q0, qd0)
         log = _python_rollout(sc, plant, observer, q_des, qd_des, qdd_des, tau_ext)
     else:
-        plant = _plant_core(sc, plant_robot, q0)
         plant.reset(q0, qd0)
         native = isinstance(sc.controller, (GTC, _Baseline, TaskGTC, AdaptiveGTC)) and sc.controller.robot is robot
         native = native and not (isinstance(sc.controller, GTC) and sc.controller._beta_fn is not None)
@@ -907,8 +940,39 @@ def simulate(scenario: Scenario, *, raise_on_failure: bool = True, memory_limit:
     log = dict(log, replay_info=_replay_info(sc, plant_robot, q0))
     if isinstance(sc.controller, AdaptiveGTC):
         log = dict(log, parameter_names=tuple(sc.controller.parameter_names))
+        if "frozen_steps" not in log:  # the Python loop stepped the controller itself (reset above)
+            log.update(frozen_steps=sc.controller.frozen_steps, adaptation_steps=sc.controller.adaptation_steps)
+        log["adaptation_steps"] = (int(log["adaptation_steps"]), int(log.pop("frozen_steps")))
         log = _diverged_estimate(log, sc.dt)
+        _warn_frozen(sc, log)
     return _result(sc, log, raise_on_failure)
+
+
+def _warn_frozen(sc: Scenario, log: dict) -> None:
+    """AdaptationWarning when steps of the law were not taken (frozen) in the run."""
+    import warnings
+
+    steps, frozen = log["adaptation_steps"]
+    if frozen == 0:
+        return
+    ctrl = sc.controller
+    every = "" if _adapting(log.get("pi_hat"), steps, frozen) else \
+        "; the law does not adapt (Result.metrics['adapting'] is False)"
+    warnings.warn(
+        f"{sc.name}: {frozen} of the {ctrl.law} law's {steps} steps were not taken (frozen_steps; one step per adapted "
+        f"block and tick){every}: a step freezes when the gain 1/gamma is so large for dt = {sc.dt:g} s that it would "
+        f"leave the physically consistent cone (gamma = {_gains(ctrl.gamma)}): raise gamma",
+        AdaptationWarning, stacklevel=3)
+
+
+def _adapting(pi_hat, tried: int, frozen: int) -> bool:
+    """The estimate moved over the logged ticks, and at most half of the law's steps froze."""
+    moved = pi_hat is not None and len(pi_hat) > 0 and bool(np.any(pi_hat != pi_hat[0]))
+    return moved and not frozen > tried / 2
+
+
+def _gains(g: np.ndarray) -> str:
+    return np.array2string(g, precision=4) if g.size > 1 else f"{float(g[0]):g}" if g.size else "none"
 
 
 def _diverged_estimate(log: dict, dt: float) -> dict:
@@ -1040,7 +1104,7 @@ def _result(sc: Scenario, log: dict, raise_on_failure: bool) -> Result:
         saturated_ticks_per_joint=np.asarray(log["saturated_ticks_per_joint"]),
         name=sc.name,
         **{k: log.get(k) for k in ("x", "xd", "x_des", "xd_des", "x_err", "task_labels", "replay_info", "pi_hat",
-                                   "parameter_names")},
+                                   "parameter_names", "adaptation_steps")},
         log_every=int(sc.log_every),
         **{k: None if log.get(k) is None else np.asarray(log[k]) for k in Result.ELASTIC_ARRAYS},
     )

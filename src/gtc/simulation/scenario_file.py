@@ -20,8 +20,8 @@
     # adaptive_gtc / adaptive_slotine_li: the gtc keys (no alpha) and law = "gradient" (Gamma = number
     # or list) or "natural" (gamma = number or list), bodies = ["lwr_link_7"], parameters = ["mass",
     # "first_moment", "inertia"], armature = false, friction = { viscous, coulomb, velocity_scale } (the
-    # initial estimate), nearest_physical = 1e-5 (start from the nearest physical model), lower, upper,
-    # dead_zone, sigma; the adaptation steps at the scenario's dt
+    # initial estimate), nearest_physical = 1e-5 (start the adapted bodies from their nearest physical
+    # model), lower, upper, dead_zone, sigma; the adaptation steps at the scenario's dt
     # task_gtc: frame = "...", orientation = true, joints = ["e1"], K, Omega (m,), H (n,);
     # then the trajectory is "cartesian_line" (p_start, p_end, euler_start, euler_end, joint_values)
     # or "cartesian_circle" (center, radius, normal, start_angle, sweep, euler, joint_values),
@@ -98,6 +98,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import _core
 from ..control import joint as control
 from ..control.adaptive import LAWS
 from . import disturbances
@@ -245,7 +246,8 @@ KEYS = (
         when=_ADAPTIVE),
     Key("controller", "lower", "vector", None, "", "gradient law: lower bounds of the estimates", when=_ADAPTIVE),
     Key("controller", "upper", "vector", None, "", "gradient law: upper bounds of the estimates", when=_ADAPTIVE),
-    Key("controller", "bodies", "names", None, "", "the bodies that adapt (link names or indices); not set: all", when=_ADAPTIVE),
+    Key("controller", "bodies", "names", None, "", "the bodies that adapt (link names or indices); not set: all; [] none "
+        "(then armature or friction adapts; nothing to adapt is refused)", when=_ADAPTIVE),
     Key("controller", "parameters", "names", None, "", "which parameters adapt: \"mass\", \"first_moment\", \"inertia\"; "
         "not set: all", when=_ADAPTIVE),
     Key("controller", "armature", "boolean", False, "", "adapt the armature too", when=_ADAPTIVE),
@@ -253,8 +255,10 @@ KEYS = (
         table="friction"),
     Key("controller", "dead_zone", "number", 0.0, "rad/s", "no adaptation while ||s|| <= dead_zone", when=_ADAPTIVE),
     Key("controller", "sigma", "number", 0.0, "1/s", "leakage of the estimate back toward its start", when=_ADAPTIVE),
-    Key("controller", "nearest_physical", "number", None, "", "start from the nearest physical model, with this smallest "
-        "pseudo-inertia eigenvalue; not set: the robot's parameters", when=_ADAPTIVE, positive=True),
+    Key("controller", "nearest_physical", "number", None, "kg m^2", "start the adapted bodies from their nearest physical "
+        "model, with this smallest eigenvalue of the second moment about the centre of mass (at most m (1 m)^2: "
+        "adaptive.nearest_physical); the other bodies keep the robot's parameters; not set: the robot's parameters",
+        when=_ADAPTIVE, positive=True),
     # [trajectory]
     Key("trajectory", "type", "string", REQUIRED, "", "the desired motion", choices=TRAJECTORIES),
     Key("trajectory", "joint_values", "numbers", [], "rad", "values of the task's joint coordinates",
@@ -668,7 +672,15 @@ def _adaptive(t: _Table, robot: Robot, dt: float, kind: str):
     kw["dead_zone"], kw["sigma"] = t.get("dead_zone"), t.get("sigma")
     floor = t.get("nearest_physical")
     if floor is not None:
-        kw["theta0"] = adaptive.nearest_physical(robot.inertial_parameters(), floor)
+        # only the bodies that adapt start from their nearest physical model: the others are the fixed model
+        links = _core.body_links(robot._core)
+        chosen = list(range(len(links))) if kw["bodies"] is None else adaptive._body_indices(kw["bodies"], len(links), links)
+        if not chosen:
+            raise ScenarioFileError(f"{t.key('nearest_physical')}: applies to the adapted bodies, and bodies = [] adapts none")
+        try:
+            kw["theta0"] = adaptive.nearest_physical(robot.inertial_parameters(), floor, bodies=chosen)
+        except ValueError as e:  # the floor's bound: name the key
+            raise ScenarioFileError(f"{t.key('nearest_physical')}: {e}") from None
     t.done()
     cls = adaptive.AdaptiveGTC if kind == "adaptive_gtc" else adaptive.AdaptiveSlotineLi
     return cls(robot, **kw)
@@ -704,7 +716,9 @@ def _trajectory(t: _Table, n: int, duration: float):
     return tr
 
 
-def _plant(t: _Table, n: int, base: Path) -> plant.PlantSpec:
+def _plant(t: _Table, robot: Robot, base: Path) -> plant.PlantSpec:
+    """[plant] for the controller's `robot` (the plant's arm unless [plant] robot is given)."""
+    n = robot.nv
     t.sizes["n"] = n
     kw = {}
     if t.has("robot"):
@@ -732,15 +746,20 @@ def _plant(t: _Table, n: int, base: Path) -> plant.PlantSpec:
     if t.has("elastic"):
         if kw.get("model") != "elastic":
             raise ScenarioFileError(f"{t.key('elastic')}: needs model = \"elastic\" in the same table")
-        kw["elastic"] = _elastic(t.get("elastic"), n)
+        kw["elastic"] = _elastic(t.get("elastic"), kw.get("robot", robot))
     t.done()
     return plant.PlantSpec(**kw)
 
 
-def _elastic(t: _Table, n: int) -> plant.ElasticJoints:
+def _elastic(t: _Table, plant_robot: Robot) -> plant.ElasticJoints:
+    """[plant.elastic] for the plant's arm: base = "lwr4plus" (the default) only on the LWR IV+,
+    as PlantSpec.elastic_joints (the table's values are that arm's)."""
+    n = plant_robot.nv
     base = t.get("base")
-    if base == "lwr4plus" and n != 7:
-        raise ScenarioFileError(f"{t.key('base')}: 'lwr4plus' has values for 7 joints, the robot has {n}: use base = \"none\"")
+    if base == "lwr4plus" and not plant._is_lwr4plus(plant_robot):
+        given = "the default" if not t.has("base") else "given"
+        raise ScenarioFileError(f"{t.key('base')}: 'lwr4plus' ({given}) holds the LWR IV+'s joint values, the plant's arm is "
+                                f"{plant_robot.name!r} ({n} joints): use base = \"none\" with stiffness and motor_inertia")
     kw = {}
     for k in ("stiffness", "motor_inertia"):
         if base == "none" or t.has(k):
@@ -774,7 +793,10 @@ def _elastic(t: _Table, n: int) -> plant.ElasticJoints:
     except ValueError as e:  # a library check: name the table
         raise ScenarioFileError(f"{t.path}: {e}") from None
     if scale != 1.0:
-        ej = dataclasses.replace(ej, stiffness=ej.arrays(n)["stiffness"] * scale)
+        try:
+            ej = dataclasses.replace(ej, stiffness=ej.arrays(n)["stiffness"] * scale)
+        except ValueError as e:  # e.g. the scaled stiffness above its bound
+            raise ScenarioFileError(f"{t.key('stiffness_scale')}: {e}") from None
     return ej
 
 
@@ -841,7 +863,7 @@ def load_scenario(path, *, duration=None) -> Scenario:
             q0 = top.get("q0")
         ctrl = _controller(top.get("controller"), robot, dt)
         traj = _trajectory(top.get("trajectory"), robot.nv, file_duration)
-        plant_spec = _plant(top.get("plant"), robot.nv, path.parent) if top.has("plant") else plant.PlantSpec()
+        plant_spec = _plant(top.get("plant"), robot, path.parent) if top.has("plant") else plant.PlantSpec()
         dist = top.get("disturbances")
         if not isinstance(dist, list):
             raise ScenarioFileError(f"disturbances: expected an array of tables ([[disturbances]]), got {dist!r}")
