@@ -508,6 +508,51 @@ NB_MODULE(_core, m) {
       },
       "robot"_a, "ws"_a, "q"_a, "qd"_a, "qd_ref"_a, "qdd_ref"_a, "armature"_a, "friction"_a,
       "coulomb_velocity"_a, "Y with Y theta = M qdd_ref + C(q, qd) qd_ref + g [+ extras], shape (nv, p)");
+  // the stacked regressor of T samples for identification: rows t nv .. t nv + nv - 1
+  // are passivity_regressor(q_t, qd_t, qd_t, qdd_t), the ordinary inverse-dynamics
+  // regressor; one workspace of its own, the loop without the GIL
+  using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  using RowIn = Eigen::Ref<const RowMatrix>;
+  m.def(
+      "stacked_regressor",
+      [columns](const gtc::Robot& r, const RowIn& q, const RowIn& qd, const RowIn& qdd, bool armature,
+                bool friction, double coulomb_velocity) {
+        const Eigen::Index n = r.nv(), T = q.rows();
+        const std::pair<const char*, const RowIn*> args[] = {{"q", &q}, {"qd", &qd}, {"qdd", &qdd}};
+        for (const auto& [name, x] : args)
+          if (x->rows() != T || x->cols() != n || T == 0)
+            throw std::invalid_argument(std::string(name) + ": expected shape (T, " + std::to_string(n) +
+                                        ") with T >= 1 the same for q, qd, qdd, got (" +
+                                        std::to_string(x->rows()) + ", " + std::to_string(x->cols()) + ")");
+        if (!(coulomb_velocity > 0.0) || !std::isfinite(coulomb_velocity))
+          throw std::invalid_argument("coulomb_velocity: expected a finite value > 0 [rad/s], got " +
+                                      std::to_string(coulomb_velocity));
+        const gtc::RegressorColumns c = columns(armature, friction, coulomb_velocity);
+        RowMatrix Y(T * n, c.count(r));
+        Eigen::Index bad = -1;
+        {
+          nb::gil_scoped_release release;
+          gtc::RegressorWorkspace ws(r);
+          Matrix Yt(n, c.count(r));
+          Vector qt(n), qdt(n), qddt(n);
+          for (Eigen::Index t = 0; t < T; ++t) {
+            qt = q.row(t).transpose();
+            qdt = qd.row(t).transpose();
+            qddt = qdd.row(t).transpose();
+            if (gtc::passivityRegressor(r, ws, qt, qdt, qdt, qddt, Yt, c) != gtc::Status::kOk) {
+              bad = t;
+              break;
+            }
+            Y.middleRows(t * n, n) = Yt;
+          }
+        }
+        if (bad >= 0)
+          throw std::invalid_argument("q, qd, qdd: expected finite values, got a non-finite one at sample " +
+                                      std::to_string(bad));
+        return Y;
+      },
+      "robot"_a, "q"_a, "qd"_a, "qdd"_a, "armature"_a, "friction"_a, "coulomb_velocity"_a,
+      "the stacked regressor (T nv, p) of samples q, qd, qdd (T, nv): Y_t theta = M qdd + C qd + g [+ extras]");
   m.def("nearest_physical", &gtc::nearestPhysical, "pi"_a, "min_eigenvalue"_a,
         "pi (10 N,) with every body's second moment about its CoM raised to >= min_eigenvalue [kg m^2]");
   m.def(
