@@ -1,10 +1,11 @@
-"""Identification (gtc.identification): the stacked regressor."""
+"""Identification (gtc.identification): the stacked regressor, the derivative filter."""
 
 import numpy as np
 import pytest
 
 import gtc
-from gtc.identification import stacked_regressor
+from gtc.identification import differentiate, stacked_regressor
+from gtc.identification.derivatives import edge
 
 ARMS = {
     "lwr4plus": lambda **kw: gtc.Robot.lwr4plus("cad", **kw),
@@ -68,3 +69,38 @@ def test_stacked_regressor_refuses_bad_input_naming_it():
         stacked_regressor(robot, q, qd, qdd)
     with pytest.raises(ValueError, match=r"coulomb_velocity: expected a finite value > 0"):
         stacked_regressor(robot, q, qd, qd, coulomb_velocity=0.0)
+
+
+# velocities and accelerations -----------------------------------------------------------
+
+
+def _sines(dt=1e-3, seconds=4.0):
+    t = np.arange(0.0, seconds, dt)[:, None]
+    a, w = np.array([0.5, 0.3, 0.2]), 2 * np.pi * np.array([0.3, 0.7, 1.1])
+    return t, a * np.sin(w * t), a * w * np.cos(w * t), -a * w ** 2 * np.sin(w * t)
+
+
+@pytest.mark.parametrize("noise, tol_q, tol_qd, tol_qdd", [(0.0, 1e-5, 5e-5, 5e-4), (1e-4, 1e-4, 2e-3, 2e-2)])
+def test_differentiate_recovers_the_derivatives_of_sines(noise, tol_q, tol_qd, tol_qdd):
+    dt = 1e-3
+    t, q, qd, qdd = _sines(dt)
+    rng = np.random.default_rng(0)
+    qf, v, acc = differentiate(q + noise * rng.standard_normal(q.shape), dt, cutoff=10.0)
+    inner = slice(edge(dt, 10.0), -edge(dt, 10.0))  # what identification keeps
+    rel = lambda x, ref: np.abs(x - ref)[inner].max() / np.abs(ref).max()
+    assert rel(qf, q) < tol_q and rel(v, qd) < tol_qd and rel(acc, qdd) < tol_qdd
+    # and the filter is not the identity: the noise's derivative (~ noise / dt^2) is cut
+    if noise:
+        raw = np.gradient(np.gradient(q + noise * rng.standard_normal(q.shape), dt, axis=0), dt, axis=0)
+        assert rel(raw, qdd) > 100 * tol_qdd
+
+
+def test_differentiate_refuses_bad_settings():
+    _, q, _, _ = _sines()
+    with pytest.raises(ValueError, match=r"cutoff: expected below the Nyquist frequency 1 / \(2 dt\) = 500 Hz, got 600 Hz"):
+        differentiate(q, 1e-3, cutoff=600.0)
+    with pytest.raises(ValueError, match=r"q: expected more than 15 samples for the zero-phase filter, got 10"):
+        differentiate(q[:10], 1e-3)
+    q[7, 1] = np.inf
+    with pytest.raises(ValueError, match=r"q: expected finite values, got a non-finite one at sample 7"):
+        differentiate(q, 1e-3)
