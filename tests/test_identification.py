@@ -1,11 +1,19 @@
-"""Identification (gtc.identification): the stacked regressor, the derivative filter."""
+"""Identification (gtc.identification, gtc identify): the stacked regressor, the derivative
+filter, base parameters and OLS, the physically consistent estimate, the identified URDF."""
+
+import dataclasses
+import warnings
 
 import numpy as np
 import pytest
 
 import gtc
-from gtc.identification import differentiate, stacked_regressor
+from gtc import _core
+from gtc.control.adaptive import parameter_names
+from gtc.identification import (ExcitationError, RunError, base_parameters, differentiate, identify, load_run,
+                                samples_from_result, stacked_regressor, validate)
 from gtc.identification.derivatives import edge
+from gtc.identification.output import read_side_file, side_file
 
 ARMS = {
     "lwr4plus": lambda **kw: gtc.Robot.lwr4plus("cad", **kw),
@@ -104,3 +112,107 @@ def test_differentiate_refuses_bad_settings():
     q[7, 1] = np.inf
     with pytest.raises(ValueError, match=r"q: expected finite values, got a non-finite one at sample 7"):
         differentiate(q, 1e-3)
+
+
+# simulated runs -----------------------------------------------------------------------------
+
+
+def _run(robot, *, seconds=2.0, seed=1, friction=True, scale=0.2, hold=False, slow_joint=None, save=None):
+    """A rich excitation (three harmonics per joint) on plant = model (semi-implicit Euler,
+    so the logged qd differences are the plant's own accelerations)."""
+    n = robot.nv
+    rng = np.random.default_rng(seed)
+    q0 = 0.5 * (np.clip(robot.position_lower, -3, 3) + np.clip(robot.position_upper, -3, 3))
+    if hold:
+        traj = gtc.Hold(q0)
+    else:
+        amps = rng.uniform(-scale, scale, (3, n))
+        if slow_joint is not None:
+            amps[:, slow_joint] *= 0.02
+        traj = gtc.SumOfCosines(q0, amps, np.array([seconds, seconds / 2, seconds / 4]), seconds)
+    fr = gtc.Friction(viscous=np.linspace(0.3, 0.8, n), coulomb=np.linspace(0.5, 1.5, n)) if friction else None
+    ctrl = gtc.GTC(robot, K=100.0, Omega=30.0, H=2.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = gtc.simulate(gtc.Scenario(robot, ctrl, traj, seconds, name="excite",
+                                        plant=gtc.PlantSpec(integrator="semi_implicit_euler", friction=fr)))
+    if save is not None:
+        res.save(save)
+    return res, fr
+
+
+def _true_theta(robot, fr):
+    theta = robot.inertial_parameters(armature=True, friction=True)
+    n = robot.nv
+    if fr is not None:
+        theta[-2 * n:-n], theta[-n:] = fr.viscous, fr.coulomb
+    return theta
+
+
+@pytest.mark.parametrize("arm", sorted(ARMS))
+def test_noise_free_data_recover_the_base_parameters(arm):
+    robot = ARMS[arm](armature=np.linspace(0.05, 0.15, 7))
+    res, fr = _run(robot)
+    ident = identify([samples_from_result(res, derivatives="logged")], robot, consistent=False)
+    truth = ident.base.project(_true_theta(robot, fr))
+    err = np.linalg.norm(ident.ols.theta_base - truth) / np.linalg.norm(truth)
+    assert err < 1e-8, err
+    assert ident.ols.unexcited == [] and ident.ols.sigma < 1e-8
+    assert ident.base.rank < len(ident.base.names)  # the combinations are not the parameters
+
+
+def test_base_parameters_span_every_sample():
+    # Y theta depends on theta only through theta_base, for samples the QR never saw
+    robot = gtc.Robot.fr3()
+    base = base_parameters(robot)
+    Y = stacked_regressor(robot, *_samples(robot, 30, seed=11))
+    theta = np.random.default_rng(2).standard_normal(len(base.names))
+    np.testing.assert_allclose(Y @ theta, base.regressor(Y) @ base.project(theta), rtol=0, atol=1e-9 * np.abs(Y @ theta).max())
+
+
+def test_a_hold_is_refused_naming_what_it_cannot_see():
+    robot = gtc.Robot.lwr4plus("cad", armature=0.1)
+    res, _ = _run(robot, hold=True, friction=False)
+    with pytest.raises(ExcitationError, match=r"the data do not excite \d+ base parameter direction\(s\): .*armature\[") as e:
+        identify([samples_from_result(res, derivatives="logged")], robot, consistent=False)
+    assert any("viscous[" in u for u in e.value.unexcited) and any("I_zz" in u for u in e.value.unexcited)
+    flagged = identify([samples_from_result(res, derivatives="logged")], robot, consistent=False, allow_unexcited=True)
+    assert flagged.ols.unexcited == e.value.unexcited and np.all(np.isinf(flagged.ols.std_error))
+
+
+def test_the_consistent_estimate_is_physical_where_ols_is_not():
+    # planted: torque noise, and link 7 barely moved by its joint (2% of the others' amplitude)
+    robot = gtc.Robot.lwr4plus("cad", armature=0.1)
+    res, fr = _run(robot, slow_joint=6)
+    run = samples_from_result(res, derivatives="logged")
+    rng = np.random.default_rng(5)
+    run = dataclasses.replace(run, tau=run.tau + 0.3 * rng.standard_normal(run.tau.shape))
+    ident = identify([run], robot, lambdas=(1e-3, 1.0), folds=2)
+    assert ident.min_eigenvalues(ident.theta_prior).min() > 0  # the truth is physical
+    assert ident.min_eigenvalues(ident.theta_ols).min() < 0  # OLS is not
+    assert ident.min_eigenvalues(ident.theta).min() >= 1e-6 * (1 - 1e-6)  # the consistent one is, by construction
+    extras = ident.extras(ident.theta)
+    assert all(np.all(extras[k] >= 0) for k in extras)
+    assert set(ident.lambda_scores) == {1e-3, 1.0} and ident.lam in ident.lambda_scores
+    # and it predicts as well as OLS (within 1%) on the data's own torque
+    v = validate(ident, run)
+    assert v["consistent"]["rms_all"] < 1.01 * v["ols"]["rms_all"]
+    # the friction it finds is the plant's (joints 1-6, to 10%)
+    np.testing.assert_allclose(extras["viscous"][:6], fr.viscous[:6], rtol=0.1)
+    np.testing.assert_allclose(extras["coulomb"][:6], fr.coulomb[:6], rtol=0.1)
+
+
+def test_the_consistent_estimate_fits_noise_free_data_from_a_wrong_prior():
+    from gtc.simulation.plant import perturbed_urdf
+
+    robot = gtc.Robot.lwr4plus("cad", armature=0.1)
+    res, fr = _run(robot)
+    # the prior: masses 1.3x, inertias 0.7x, no armature
+    prior = robot.rebuilt(perturbed_urdf(robot.urdf, 1.3, 0.7, None, robot), armature=0.0)
+    ident = identify([samples_from_result(res, derivatives="logged")], prior, lambdas=(1e-7, 1e-3), folds=2)
+    truth = ident.base.project(_true_theta(robot, fr))
+    rel = lambda th: np.linalg.norm(ident.base.project(th) - truth) / np.linalg.norm(truth)
+    assert rel(ident.theta_prior) > 0.5 and rel(ident.theta) < 1e-5 and ident.lam == 1e-7
+    assert ident.min_eigenvalues(ident.theta).min() > 0
+    with pytest.raises(ValueError, match=r"lambdas: expected a finite value > 0, got -1"):
+        identify([samples_from_result(res, derivatives="logged")], prior, lambdas=(1e-3, -1))
