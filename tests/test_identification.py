@@ -216,3 +216,76 @@ def test_the_consistent_estimate_fits_noise_free_data_from_a_wrong_prior():
     assert ident.min_eigenvalues(ident.theta).min() > 0
     with pytest.raises(ValueError, match=r"lambdas: expected a finite value > 0, got -1"):
         identify([samples_from_result(res, derivatives="logged")], prior, lambdas=(1e-3, -1))
+
+
+# output and the command --------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("arm", ["panda", "fr3"])
+def test_identified_urdf_and_side_file_round_trip(arm, tmp_path):
+    from gtc.identification.output import write_identified
+
+    robot = ARMS[arm]()
+    n = robot.nv
+    theta = robot.inertial_parameters(armature=True, friction=True)
+    theta[10 * n:] = np.random.default_rng(0).uniform(0.01, 0.2, 3 * n)
+    k = 10 * n
+    urdf, side = write_identified(tmp_path / "identified.urdf", robot, theta, nv=n, armature=theta[k:k + n],
+                                  viscous=theta[k + n:k + 2 * n], coulomb=theta[k + 2 * n:], coulomb_velocity=0.01,
+                                  source="test")
+    assert side == tmp_path / "identified.gtc.json" == side_file(urdf)
+    loaded = gtc.Robot.from_urdf(tmp_path / "identified.urdf")
+    np.testing.assert_array_equal(loaded.armature, theta[k:k + n])
+    np.testing.assert_allclose(loaded.inertial_parameters(), theta[:k], rtol=0, atol=1e-12)
+    assert loaded.ee_frame == robot.ee_frame and loaded.nv == n
+    assert read_side_file(urdf)["viscous"] == list(theta[k + n:k + 2 * n])
+    # an explicit armature wins over the side file's
+    np.testing.assert_array_equal(gtc.Robot.from_urdf(urdf, armature=0.5).armature, np.full(n, 0.5))
+
+
+def test_a_bad_side_file_is_refused_naming_it(tmp_path):
+    robot = gtc.Robot.lwr4plus("cad")
+    (tmp_path / "arm.urdf").write_text(robot.urdf)
+    (tmp_path / "arm.gtc.json").write_text('{"format": "gtc-identified-1", "joint_names": ["a"], "armature": [-1], '
+                                           '"viscous": [0], "coulomb": [0]}')
+    with pytest.raises(ValueError, match=r"side file '.*arm\.gtc\.json': 'armature' expected 1 finite values >= 0"):
+        gtc.Robot.from_urdf(tmp_path / "arm.urdf")
+
+
+def test_gtc_identify_writes_the_model_and_validates(tmp_path, capsys):
+    from gtc.cli import main
+
+    robot = gtc.Robot.lwr4plus("cad", armature=0.1)
+    _run(robot, seconds=2.0, seed=1, save=tmp_path / "train")
+    _run(robot, seconds=2.0, seed=2, save=tmp_path / "held_out")
+    out = tmp_path / "identified.urdf"
+    rc = main(["identify", str(tmp_path / "train"), "-o", str(out), "--validate", str(tmp_path / "held_out"),
+               "--lambdas", "1e-3,1,100"])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    assert "base parameters of 91" in text and "torque prediction on" in text and "lambda" in text
+    for col in ("prior", "ols", "consistent"):
+        assert col in text
+    side = read_side_file(out)
+    np.testing.assert_array_equal(gtc.Robot.from_urdf(out).armature, side["armature"])
+    # filtered derivatives of a noise-free 2 s run: armature within 10% of the plant's 0.1
+    np.testing.assert_allclose(side["armature"][:6], 0.1, rtol=0.1)
+
+
+def test_gtc_identify_names_a_corrupt_or_short_run(tmp_path, capsys):
+    from gtc.cli import main
+
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "results.npz").write_bytes(b"not an npz")
+    assert main(["identify", str(bad), "-o", str(tmp_path / "x.urdf")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(bad / "results.npz") in err[0] and "cannot be read as a gtc result" in err[0]
+
+    robot = gtc.Robot.lwr4plus("cad", armature=0.1)
+    _run(robot, seconds=0.5, save=tmp_path / "short")
+    assert main(["identify", str(tmp_path / "short"), "-o", str(tmp_path / "x.urdf")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(tmp_path / "short" / "results.npz") in err[0] and "too short for identification" in err[0]
+    with pytest.raises(RunError, match=r"too short"):
+        load_run(tmp_path / "short")

@@ -408,6 +408,49 @@ def _compare(args) -> int:
     return 0
 
 
+def _identify(args) -> int:
+    from pathlib import Path
+
+    from .identification import IdentificationError, identify, load_run, prior_robot, validate, validation_text
+    from .models.robot import Robot
+
+    if not args.o.endswith(".urdf"):
+        raise ValueError(f"-o: expected a file name ending in .urdf, got {args.o!r}")
+    options = dict(cutoff=args.cutoff, derivatives=args.derivatives)
+    runs = [load_run(d, **options) for d in args.run_dirs]
+    held_out = load_run(args.validate, **options) if args.validate else None
+    prior = Robot.from_urdf(args.urdf, physical="ignore") if args.urdf else prior_robot(args.run_dirs[0])
+    try:
+        ident = identify(runs, prior, coulomb_velocity=args.coulomb_velocity, allow_unexcited=args.allow_unexcited,
+                         lambdas=_numbers("--lambdas", args.lambdas) if args.lambdas else None)
+    except (ImportError, IdentificationError) as e:  # a missing extra, a solver failure: one line
+        raise ValueError(str(e)) from None
+    ols = ident.ols
+    print(f"{prior.name}: {sum(r.q.shape[0] for r in runs)} samples from {len(runs)} run(s); "
+          f"{ident.base.rank} base parameters of {len(ident.base.names)}, cond(Y_base) {ols.condition:.3g}, "
+          f"residual sigma {ols.sigma:.4g} Nm")
+    if ols.unexcited:
+        print("  not excited by the data (left to the prior): " + "; ".join(ols.unexcited))
+    if args.verbose:
+        print(ols.table())
+    lows = ident.min_eigenvalues(ident.theta_ols)
+    bad = [f"body {b} ({v:.3g})" for b, v in enumerate(lows) if v <= 0]
+    print("  OLS: " + ("physically consistent" if not bad else "NOT physically consistent: min eigenvalue of P <= 0 for "
+                       + ", ".join(bad)))
+    print(f"  consistent estimate: lambda {ident.lam:.3g} (held-out torque RMS "
+          + ", ".join(f"{k:.0e}: {v:.4g}" for k, v in ident.lambda_scores.items()) + " Nm)")
+    e = ident.extras(ident.theta)
+    print(f"  {'joint':<16}{'armature':>12}{'viscous':>12}{'Coulomb':>12}")
+    print(f"  {'':<16}{'[kg m^2]':>12}{'[Nm s/rad]':>12}{'[Nm]':>12}")
+    for j, name in enumerate(prior.joint_names):
+        print(f"  {name:<16}{e['armature'][j]:>12.4g}{e['viscous'][j]:>12.4g}{e['coulomb'][j]:>12.4g}")
+    urdf, side = ident.write(args.o)
+    print(f"  wrote {urdf} and {side}")
+    if held_out is not None:
+        print(validation_text(validate(ident, held_out)))
+    return 0
+
+
 _OUT_HELP = ("created, or replaced whole if gtc wrote it (it lists its files in gtc-manifest.json); "
              "a folder holding any other file is refused, and nothing is deleted")
 
@@ -605,6 +648,25 @@ def main(argv=None) -> int:
     p.add_argument("--title", help="the page's title")
     p.add_argument("--note", action="append", help="a reason for a difference, shown on the page (repeatable)")
     p.set_defaults(func=_compare)
+
+    p = sub.add_parser("identify", help="identify a model from run folders: base parameters, a physically consistent URDF")
+    p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="folders of gtc simulate / gtc run")
+    p.add_argument("--urdf", metavar="PRIOR", help="the prior model (default: robot.urdf of the first RUN_DIR)")
+    p.add_argument("-o", metavar="FILE", required=True,
+                   help="the identified URDF (e.g. identified.urdf); armature and friction go next to it in <stem>.gtc.json")
+    p.add_argument("--validate", metavar="RUN_DIR", help="a held-out run: torque prediction per joint, prior / OLS / consistent")
+    p.add_argument("--cutoff", type=float, default=10.0, help="low-pass cutoff for q and tau [Hz] (default 10)")
+    p.add_argument("--derivatives", choices=["filtered", "logged"], default="filtered",
+                   help="filtered: qd, qdd from q (default); logged: the logged qd (noise-free simulations)")
+    p.add_argument("--coulomb-velocity", dest="coulomb_velocity", type=float, default=0.01,
+                   help="the Coulomb column's tanh(qd / v) velocity [rad/s] (default 0.01)")
+    p.add_argument("--lambdas", metavar="L1,L2,...",
+                   help="the grid for the log-det regularization weight, chosen on held-out blocks of the data "
+                        "(default 1e-7, 1e-6, ..., 100)")
+    p.add_argument("--allow-unexcited", dest="allow_unexcited", action="store_true",
+                   help="continue when some base parameters are not excited (they are left to the prior)")
+    p.add_argument("-v", "--verbose", action="store_true", help="print the base parameters with their standard errors")
+    p.set_defaults(func=_identify)
 
     p = sub.add_parser("replay", help="a self-contained 3D replay (HTML) of a saved result folder")
     p.add_argument("result_dir", metavar="RESULT_DIR", help="a folder written by gtc simulate / Result.save")

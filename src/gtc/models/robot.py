@@ -112,7 +112,10 @@ class Robot:
             (one value per locked joint [rad or m]; default 0).
         ee_frame: the end-effector frame; default: the link of the last joint.
         armature: reflected rotor inertia per joint [kg m^2], (nv,) or scalar;
-            added to the diagonal of M(q). Default 0.
+            added to the diagonal of M(q). Default: 0, or for an identified
+            model the armature of its side file <stem>.gtc.json (which also
+            gives locked_joints, locked_positions, ee_frame when none are given;
+            see gtc.identification.output).
         physical: links that are not physically consistent (module docstring):
             "check" (default) refuses the model, "warn" loads it with a one-time
             PhysicalConsistencyWarning, "ignore" loads it silently; both keep
@@ -131,6 +134,11 @@ class Robot:
         is_xml = isinstance(urdf, str) and urdf.lstrip().startswith("<")
         if not is_xml and not isinstance(urdf, (str, os.PathLike)):
             raise ValueError(f"urdf: expected a file path or an XML string, got {type(urdf).__name__}")
+        if not is_xml:  # an identified model's side file (<stem>.gtc.json): armature and build defaults
+            from ..identification.output import side_file_defaults
+
+            armature, locked_joints, positions, ee_frame = side_file_defaults(urdf, armature, locked_joints, positions,
+                                                                              ee_frame)
         if armature is None:
             a = np.zeros(0)
         else:
