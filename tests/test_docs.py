@@ -225,6 +225,6 @@ def test_generated_references():
     text = "\n".join(gtc_docs.scenario_keys_rst())
     for key in sf.KEYS:
         assert f"``{key.name}``" in text
-    assert gtc_docs.cli_commands() == ["info", "gains", "reproduce", "sweep", "simulate", "run", "compare", "identify", "replay"]
+    assert gtc_docs.cli_commands() == ["info", "gains", "reproduce", "sweep", "simulate", "run", "compare", "excite", "identify", "replay"]
     assert "--K-eff" in gtc_docs.cli_help(["gains"])
     assert "tau = M(q) qdd_ref" in gtc_docs.header_comment(ROOT / "cpp" / "include" / "gtc" / "controller.hpp")

@@ -289,3 +289,31 @@ def test_gtc_identify_names_a_corrupt_or_short_run(tmp_path, capsys):
     assert len(err) == 1 and str(tmp_path / "short" / "results.npz") in err[0] and "too short for identification" in err[0]
     with pytest.raises(RunError, match=r"too short"):
         load_run(tmp_path / "short")
+
+
+# excitation ----------------------------------------------------------------------------------
+
+
+def test_gtc_excite_writes_a_runnable_scenario_within_the_limits(tmp_path, capsys):
+    from pathlib import Path
+
+    from gtc.cli import main
+    from gtc.simulation.scenario_file import load_scenario
+
+    src = Path(__file__).resolve().parents[1] / "examples" / "fr3_tracking.toml"
+    out = tmp_path / "excite.toml"
+    rc = main(["excite", str(src), "-o", str(out), "--harmonics", "2", "--samples", "60", "--iterations", "8",
+               "--period", "4", "--periods", "2"])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    first, last = (float(x) for x in text.split("cond(Y_base) ")[1].split()[0:3:2])
+    assert last < first  # the optimization improved on its start
+    sc, orig = load_scenario(out), load_scenario(src)
+    assert sc.duration == 8.0 and isinstance(sc.trajectory, gtc.SumOfCosines) and sc.trajectory.amplitudes.shape == (2, 7)
+    np.testing.assert_array_equal(sc.trajectory.q0, orig.trajectory.q0)
+    assert sc.hardware == orig.hardware and sc.robot.name == orig.robot.name
+    assert gtc.check_limits(sc.robot, sc.trajectory, np.arange(0.0, sc.duration, 1e-3)) == []
+    with pytest.raises(ValueError, match=r"q0: joint .* is not inside its limits less the margin"):
+        from gtc.identification.excitation import excite
+
+        excite(sc.robot, sc.robot.position_upper, harmonics=1, samples=10, iterations=1)

@@ -451,6 +451,28 @@ def _identify(args) -> int:
     return 0
 
 
+def _excite(args) -> int:
+    from pathlib import Path
+
+    from .identification.excitation import excite, scenario_text
+    from .identification.output import _write_text
+    from .simulation.scenario_file import load_scenario
+
+    if not args.o.endswith(".toml"):
+        raise ValueError(f"-o: expected a file name ending in .toml, got {args.o!r}")
+    sc = load_scenario(args.scenario)
+    q0 = sc.trajectory.sample(0.0)[0][0] if sc.q0 is None else sc.q0
+    ex = excite(sc.robot, q0, period=args.period, harmonics=args.harmonics, samples=args.samples, margin=args.margin,
+                velocity_scale=args.velocity_scale, max_acceleration=args.max_acceleration,
+                torque_scale=args.torque_scale, iterations=args.iterations, seed=args.seed)
+    _write_text(Path(args.o), scenario_text(Path(args.scenario).read_text(), ex, args.periods))
+    print(f"{sc.robot.name}: {args.harmonics} harmonics of a {args.period:g} s period around the scenario's start; "
+          f"cond(Y_base) {ex.initial_condition:.4g} -> {ex.condition:.4g}")
+    print(f"  wrote {args.o} ({args.periods} period(s), {args.periods * args.period:g} s; the input's robot, controller, "
+          "plant and [hardware] kept); self-collision is not checked")
+    return 0
+
+
 _OUT_HELP = ("created, or replaced whole if gtc wrote it (it lists its files in gtc-manifest.json); "
              "a folder holding any other file is refused, and nothing is deleted")
 
@@ -648,6 +670,24 @@ def main(argv=None) -> int:
     p.add_argument("--title", help="the page's title")
     p.add_argument("--note", action="append", help="a reason for a difference, shown on the page (repeatable)")
     p.set_defaults(func=_compare)
+
+    p = sub.add_parser("excite", help="an excitation trajectory for identification (Fourier series, min cond(Y_base))")
+    p.add_argument("scenario", metavar="SCENARIO.toml", help="the scenario whose robot, controller, plant and [hardware] to keep")
+    p.add_argument("-o", metavar="EXCITE.toml", required=True, help="the scenario file written")
+    p.add_argument("--period", type=float, default=10.0, help="the base period P [s] (default 10)")
+    p.add_argument("--harmonics", type=int, default=5, help="harmonics per joint, periods P, P/2, ... (default 5)")
+    p.add_argument("--periods", type=int, default=3, help="repetitions in the file's duration (default 3)")
+    p.add_argument("--samples", type=int, default=200, help="samples per period for cond and the limits (default 200)")
+    p.add_argument("--margin", type=float, default=0.1, help="distance kept from the position limits [rad] (default 0.1)")
+    p.add_argument("--velocity-scale", dest="velocity_scale", type=float, default=0.5,
+                   help="fraction of the velocity limits (default 0.5)")
+    p.add_argument("--max-acceleration", dest="max_acceleration", type=float, default=5.0,
+                   help="[rad/s^2] (default 5)")
+    p.add_argument("--torque-scale", dest="torque_scale", type=float, default=0.5,
+                   help="fraction of the torque limits, rigid-body model (default 0.5)")
+    p.add_argument("--iterations", type=int, default=50, help="SLSQP iterations (default 50)")
+    p.add_argument("--seed", type=int, default=0, help="the random start's seed")
+    p.set_defaults(func=_excite)
 
     p = sub.add_parser("identify", help="identify a model from run folders: base parameters, a physically consistent URDF")
     p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="folders of gtc simulate / gtc run")
