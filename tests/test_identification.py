@@ -173,9 +173,10 @@ def test_base_parameters_span_every_sample():
 def test_a_hold_is_refused_naming_what_it_cannot_see():
     robot = gtc.Robot.lwr4plus("cad", armature=0.1)
     res, _ = _run(robot, hold=True, friction=False)
-    with pytest.raises(ExcitationError, match=r"the data do not excite \d+ base parameter direction\(s\): .*armature\[") as e:
+    with pytest.raises(ExcitationError, match=r"the data do not excite \d+ of the 62 base parameter direction\(s\): .*more in ExcitationError.unexcited") as e:
         identify([samples_from_result(res, derivatives="logged")], robot, consistent=False)
-    assert any("viscous[" in u for u in e.value.unexcited) and any("I_zz" in u for u in e.value.unexcited)
+    for name in ("viscous[", "coulomb[", "armature[", "I_zz"):
+        assert any(name in u for u in e.value.unexcited), name
     flagged = identify([samples_from_result(res, derivatives="logged")], robot, consistent=False, allow_unexcited=True)
     assert flagged.ols.unexcited == e.value.unexcited and np.all(np.isinf(flagged.ols.std_error))
 

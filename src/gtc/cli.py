@@ -430,7 +430,8 @@ def _identify(args) -> int:
           f"{ident.base.rank} base parameters of {len(ident.base.names)}, cond(Y_base) {ols.condition:.3g}, "
           f"residual sigma {ols.sigma:.4g} Nm")
     if ols.unexcited:
-        print("  not excited by the data (left to the prior): " + "; ".join(ols.unexcited))
+        print(f"  {len(ols.unexcited)} direction(s) not excited by the data (left to the prior): "
+              + "; ".join(ols.unexcited[:6]) + ("; ..." if len(ols.unexcited) > 6 else ""))
     if args.verbose:
         print(ols.table())
     lows = ident.min_eigenvalues(ident.theta_ols)

@@ -147,9 +147,11 @@ def least_squares(Y, tau, base: BaseParameters, *, rcond: float = 1e-7, allow_un
         raise ValueError(f"tau: expected more rows than the {r} base parameters, got {m} (a longer run is needed)")
     unexcited = unexcited_directions(Yb, labels, rcond)
     if unexcited and not allow_unexcited:
+        shown = "; ".join(unexcited[:6]) + (f"; ... ({len(unexcited) - 6} more in ExcitationError.unexcited)"
+                                             if len(unexcited) > 6 else "")
         raise ExcitationError(
-            f"the data do not excite {len(unexcited)} base parameter direction(s): " + "; ".join(unexcited)
-            + " (excite more joints, or pass allow_unexcited=True)", unexcited)
+            f"the data do not excite {len(unexcited)} of the {r} base parameter direction(s): {shown} "
+            "(excite more joints, or pass allow_unexcited=True)", unexcited)
     theta, _, _, sv = np.linalg.lstsq(Yb, tau, rcond=rcond)
     res = tau - Yb @ theta
     sigma2 = float(res @ res) / (m - r)
