@@ -170,6 +170,26 @@ def test_base_parameters_span_every_sample():
     np.testing.assert_allclose(Y @ theta, base.regressor(Y) @ base.project(theta), rtol=0, atol=1e-9 * np.abs(Y @ theta).max())
 
 
+def test_ols_standard_errors_match_the_spread_of_the_estimates():
+    from gtc.identification import least_squares
+
+    robot = gtc.Robot.fr3()
+    base = base_parameters(robot)
+    Y = stacked_regressor(robot, *_samples(robot, 150, seed=4))
+    tau0 = Y @ robot.inertial_parameters(armature=True, friction=True)
+    rng = np.random.default_rng(0)
+    fits = [least_squares(Y, tau0 + 0.5 * rng.standard_normal(tau0.size), base) for _ in range(40)]
+    spread = np.std([f.theta_base for f in fits], axis=0, ddof=1)
+    se = np.median([f.std_error for f in fits], axis=0)
+    ratio = spread / se
+    assert 0.7 < np.median(ratio) < 1.3 and np.all((ratio > 0.4) & (ratio < 1.8)), ratio
+    assert abs(np.median([f.sigma for f in fits]) - 0.5) < 0.02
+    # and the truth is recovered without noise
+    exact = least_squares(Y, tau0, base)
+    truth = base.project(robot.inertial_parameters(armature=True, friction=True))
+    assert np.linalg.norm(exact.theta_base - truth) / np.linalg.norm(truth) < 1e-10
+
+
 def test_a_hold_is_refused_naming_what_it_cannot_see():
     robot = gtc.Robot.lwr4plus("cad", armature=0.1)
     res, _ = _run(robot, hold=True, friction=False)

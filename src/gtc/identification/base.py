@@ -117,7 +117,7 @@ class LeastSquares:
 
 
 def unexcited_directions(Yb, labels, rcond: float = 1e-7) -> list:
-    """The base parameters the data Yb (m, r) do not excite: for each right singular
+    """The base parameters the data Yb (m, r) (or its R factor) do not excite: for each right singular
     vector with a singular value below rcond * the largest, the labels of its main
     components (|v_k| >= 0.3 max |v|), joined by ' / '."""
     s, V = np.linalg.svd(Yb, full_matrices=False)[1:]
@@ -145,20 +145,29 @@ def least_squares(Y, tau, base: BaseParameters, *, rcond: float = 1e-7, allow_un
     labels = base.labels()
     if m <= r:
         raise ValueError(f"tau: expected more rows than the {r} base parameters, got {m} (a longer run is needed)")
-    unexcited = unexcited_directions(Yb, labels, rcond)
+    # one QR of Y_b: its R has Y_b's singular values, the solve and (Y_b^T Y_b)^-1 = R^-1 R^-T
+    Q, R = np.linalg.qr(Yb, mode="reduced")
+    unexcited = unexcited_directions(R, labels, rcond)
     if unexcited and not allow_unexcited:
         shown = "; ".join(unexcited[:6]) + (f"; ... ({len(unexcited) - 6} more in ExcitationError.unexcited)"
                                              if len(unexcited) > 6 else "")
         raise ExcitationError(
             f"the data do not excite {len(unexcited)} of the {r} base parameter direction(s): {shown} "
             "(excite more joints, or pass allow_unexcited=True)", unexcited)
-    theta, _, _, sv = np.linalg.lstsq(Yb, tau, rcond=rcond)
+    sv = np.linalg.svd(R, compute_uv=False)
+    if unexcited:
+        theta = np.linalg.lstsq(R, Q.T @ tau, rcond=rcond)[0]  # the minimum-norm estimate
+    else:
+        from scipy.linalg import solve_triangular
+
+        theta = solve_triangular(R, Q.T @ tau)
     res = tau - Yb @ theta
     sigma2 = float(res @ res) / (m - r)
     if unexcited:
         se = np.full(r, np.inf)
     else:
-        se = np.sqrt(np.maximum(np.diag(np.linalg.inv(Yb.T @ Yb)), 0.0) * sigma2)
+        Rinv = solve_triangular(R, np.eye(r))
+        se = np.sqrt(np.sum(Rinv ** 2, axis=1) * sigma2)
     n = sum(1 for x in base.names if x.endswith(".m"))  # one body per joint
     rms_j = np.sqrt(np.mean(res.reshape(-1, n) ** 2, axis=0))
     return LeastSquares(theta, se, float(np.sqrt(sigma2)), rms_j, float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf,
