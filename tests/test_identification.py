@@ -8,8 +8,6 @@ import numpy as np
 import pytest
 
 import gtc
-from gtc import _core
-from gtc.control.adaptive import parameter_names
 from gtc.identification import (ExcitationError, RunError, base_parameters, differentiate, identify, load_run,
                                 samples_from_result, stacked_regressor, validate)
 from gtc.identification.derivatives import edge
