@@ -287,8 +287,9 @@ def test_gtc_identify_writes_the_model_and_validates(tmp_path, capsys):
         assert col in text
     side = read_side_file(out)
     np.testing.assert_array_equal(gtc.Robot.from_urdf(out).armature, side["armature"])
-    # filtered derivatives of a noise-free 2 s run: armature within 10% of the plant's 0.1
-    np.testing.assert_allclose(side["armature"][:6], 0.1, rtol=0.1)
+    # filtered derivatives of a noise-free 2 s run: armature within 10% of the plant's 0.1 on joints 2-6
+    # (joint 1's armature and link 1's I_zz enter as one base parameter: the split is the prior's)
+    np.testing.assert_allclose(side["armature"][1:6], 0.1, rtol=0.1)
 
 
 def test_gtc_identify_names_a_corrupt_or_short_run(tmp_path, capsys):
@@ -302,7 +303,7 @@ def test_gtc_identify_names_a_corrupt_or_short_run(tmp_path, capsys):
     assert len(err) == 1 and str(bad / "results.npz") in err[0] and "cannot be read as a gtc result" in err[0]
 
     robot = gtc.Robot.lwr4plus("cad", armature=0.1)
-    _run(robot, seconds=0.5, save=tmp_path / "short")
+    _run(robot, seconds=0.3, save=tmp_path / "short")  # 300 ticks: 150 at each end for the 20 Hz filter
     assert main(["identify", str(tmp_path / "short"), "-o", str(tmp_path / "x.urdf")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(tmp_path / "short" / "results.npz") in err[0] and "too short for identification" in err[0]

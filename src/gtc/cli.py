@@ -696,7 +696,7 @@ def main(argv=None) -> int:
     p.add_argument("-o", metavar="FILE", required=True,
                    help="the identified URDF (e.g. identified.urdf); armature and friction go next to it in <stem>.gtc.json")
     p.add_argument("--validate", metavar="RUN_DIR", help="a held-out run: torque prediction per joint, prior / OLS / consistent")
-    p.add_argument("--cutoff", type=float, default=10.0, help="low-pass cutoff for q and tau [Hz] (default 10)")
+    p.add_argument("--cutoff", type=float, default=20.0, help="low-pass cutoff for q and tau [Hz] (default 20: well above the motion, its tracking transients included)")
     p.add_argument("--derivatives", choices=["filtered", "logged"], default="filtered",
                    help="filtered: qd, qdd from q (default); logged: the logged qd (noise-free simulations)")
     p.add_argument("--coulomb-velocity", dest="coulomb_velocity", type=float, default=0.01,

@@ -13,6 +13,10 @@ then central differences (numpy.gradient, second order inside and at the ends).
 - Central differences after the filter: second-order accurate (error ~ (2 pi f dt)^2 / 6
   relative, 4e-6 at 1 Hz and 1 kHz), zero phase themselves, and cheap; the filter has
   already removed the high frequencies that differentiation amplifies.
+The default cutoff, 20 Hz, sits well above an excitation's harmonics and the tracking
+loop's transients (a few Hz): at 10 Hz a 4 s LWR run's base parameters came out 14% off
+(the loop's ringing attenuated and the regressor, nonlinear in q, not commuting with the
+filter), at 20 Hz 1.6%.
 A Savitzky-Golay derivative would also be zero phase, but its stop band has side lobes
 (noise leaks through at high frequencies) and its window couples smoothing and order.
 
@@ -74,7 +78,7 @@ def filter_signal(x, dt: float, cutoff: float, *, name: str = "x") -> np.ndarray
     return sosfiltfilt(sos, a, axis=0, padlen=min(edge(dt, cutoff), a.shape[0] - 1))
 
 
-def differentiate(q, dt: float, cutoff: float = 10.0):
+def differentiate(q, dt: float, cutoff: float = 20.0):
     """(q_f, qd, qdd) from positions q (T, n) [rad] sampled every dt [s]: q low-passed at
     cutoff [Hz] forward and backward (4th-order Butterworth, zero phase), then central
     differences: qd [rad/s], qdd [rad/s^2], each (T, n). See the module docstring."""

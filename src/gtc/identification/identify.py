@@ -43,7 +43,7 @@ class Run:
     joint_names: tuple = ()
 
 
-def samples_from_result(result, *, derivatives: str = "filtered", cutoff: float = 10.0, source: str = "result",
+def samples_from_result(result, *, derivatives: str = "filtered", cutoff: float = 20.0, source: str = "result",
                         min_samples: int = 50) -> Run:
     """A Run from a gtc.Result. The torque is result.tau_applied: on a robot (gtc run) the
     measured joint torque tau_J, in simulation the torque the plant got.
