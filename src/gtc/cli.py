@@ -492,6 +492,72 @@ def _compare(args) -> int:
     return 0
 
 
+def _identify(args) -> int:
+    from pathlib import Path
+
+    from .identification import IdentificationError, identify, load_run, prior_robot, validate, validation_text
+    from .models.robot import Robot
+
+    if not args.o.endswith(".urdf"):
+        raise ValueError(f"-o: expected a file name ending in .urdf, got {args.o!r}")
+    options = dict(cutoff=args.cutoff, derivatives=args.derivatives)
+    runs = [load_run(d, **options) for d in args.run_dirs]
+    held_out = load_run(args.validate, **options) if args.validate else None
+    prior = Robot.from_urdf(args.urdf, physical="ignore") if args.urdf else prior_robot(args.run_dirs[0])
+    try:
+        ident = identify(runs, prior, coulomb_velocity=args.coulomb_velocity, allow_unexcited=args.allow_unexcited,
+                         lambdas=_numbers("--lambdas", args.lambdas) if args.lambdas else None)
+    except (ImportError, IdentificationError) as e:  # a missing extra, a solver failure: one line
+        raise ValueError(str(e)) from None
+    ols = ident.ols
+    print(f"{prior.name}: {sum(r.q.shape[0] for r in runs)} samples from {len(runs)} run(s); "
+          f"{ident.base.rank} base parameters of {len(ident.base.names)}, cond(Y_base) {ols.condition:.3g}, "
+          f"residual sigma {ols.sigma:.4g} Nm")
+    if ols.unexcited:
+        print(f"  {len(ols.unexcited)} direction(s) not excited by the data (left to the prior): "
+              + "; ".join(ols.unexcited[:6]) + ("; ..." if len(ols.unexcited) > 6 else ""))
+    if args.verbose:
+        print(ols.table())
+    lows = ident.min_eigenvalues(ident.theta_ols)
+    bad = [f"body {b} ({v:.3g})" for b, v in enumerate(lows) if v <= 0]
+    print("  OLS: " + ("physically consistent" if not bad else "NOT physically consistent: min eigenvalue of P <= 0 for "
+                       + ", ".join(bad)))
+    print(f"  consistent estimate: lambda {ident.lam:.3g} (held-out torque RMS "
+          + ", ".join(f"{k:.0e}: {v:.4g}" for k, v in ident.lambda_scores.items()) + " Nm)")
+    e = ident.extras(ident.theta)
+    print(f"  {'joint':<16}{'armature':>12}{'viscous':>12}{'Coulomb':>12}")
+    print(f"  {'':<16}{'[kg m^2]':>12}{'[Nm s/rad]':>12}{'[Nm]':>12}")
+    for j, name in enumerate(prior.joint_names):
+        print(f"  {name:<16}{e['armature'][j]:>12.4g}{e['viscous'][j]:>12.4g}{e['coulomb'][j]:>12.4g}")
+    urdf, side = ident.write(args.o)
+    print(f"  wrote {urdf} and {side}")
+    if held_out is not None:
+        print(validation_text(validate(ident, held_out)))
+    return 0
+
+
+def _excite(args) -> int:
+    from pathlib import Path
+
+    from .identification.excitation import excite, scenario_text
+    from .identification.output import _write_text
+    from .simulation.scenario_file import load_scenario
+
+    if not args.o.endswith(".toml"):
+        raise ValueError(f"-o: expected a file name ending in .toml, got {args.o!r}")
+    sc = load_scenario(args.scenario)
+    q0 = sc.trajectory.sample(0.0)[0][0] if sc.q0 is None else sc.q0
+    ex = excite(sc.robot, q0, period=args.period, harmonics=args.harmonics, samples=args.samples, margin=args.margin,
+                velocity_scale=args.velocity_scale, max_acceleration=args.max_acceleration,
+                torque_scale=args.torque_scale, iterations=args.iterations, seed=args.seed)
+    _write_text(Path(args.o), scenario_text(Path(args.scenario).read_text(), ex, args.periods))
+    print(f"{sc.robot.name}: {args.harmonics} harmonics of a {args.period:g} s period around the scenario's start; "
+          f"cond(Y_base) {ex.initial_condition:.4g} -> {ex.condition:.4g}")
+    print(f"  wrote {args.o} ({args.periods} period(s), {args.periods * args.period:g} s; the input's robot, controller, "
+          "plant and [hardware] kept); self-collision is not checked")
+    return 0
+
+
 _OUT_HELP = ("created, or replaced whole if gtc wrote it (it lists its files in gtc-manifest.json); "
              "a folder holding any other file is refused, and nothing is deleted")
 
@@ -698,6 +764,43 @@ def main(argv=None) -> int:
     p.add_argument("--title", help="the page's title")
     p.add_argument("--note", action="append", help="a reason for a difference, shown on the page (repeatable)")
     p.set_defaults(func=_compare)
+
+    p = sub.add_parser("excite", help="an excitation trajectory for identification (Fourier series, min cond(Y_base))")
+    p.add_argument("scenario", metavar="SCENARIO.toml", help="the scenario whose robot, controller, plant and [hardware] to keep")
+    p.add_argument("-o", metavar="EXCITE.toml", required=True, help="the scenario file written")
+    p.add_argument("--period", type=float, default=10.0, help="the base period P [s] (default 10)")
+    p.add_argument("--harmonics", type=int, default=5, help="harmonics per joint, periods P, P/2, ... (default 5)")
+    p.add_argument("--periods", type=int, default=3, help="repetitions in the file's duration (default 3)")
+    p.add_argument("--samples", type=int, default=200, help="samples per period for cond and the limits (default 200)")
+    p.add_argument("--margin", type=float, default=0.1, help="distance kept from the position limits [rad] (default 0.1)")
+    p.add_argument("--velocity-scale", dest="velocity_scale", type=float, default=0.5,
+                   help="fraction of the velocity limits (default 0.5)")
+    p.add_argument("--max-acceleration", dest="max_acceleration", type=float, default=5.0,
+                   help="[rad/s^2] (default 5)")
+    p.add_argument("--torque-scale", dest="torque_scale", type=float, default=0.5,
+                   help="fraction of the torque limits, rigid-body model (default 0.5)")
+    p.add_argument("--iterations", type=int, default=50, help="SLSQP iterations (default 50)")
+    p.add_argument("--seed", type=int, default=0, help="the random start's seed")
+    p.set_defaults(func=_excite)
+
+    p = sub.add_parser("identify", help="identify a model from run folders: base parameters, a physically consistent URDF")
+    p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="folders of gtc simulate / gtc run")
+    p.add_argument("--urdf", metavar="PRIOR", help="the prior model (default: robot.urdf of the first RUN_DIR)")
+    p.add_argument("-o", metavar="FILE", required=True,
+                   help="the identified URDF (e.g. identified.urdf); armature and friction go next to it in <stem>.gtc.json")
+    p.add_argument("--validate", metavar="RUN_DIR", help="a held-out run: torque prediction per joint, prior / OLS / consistent")
+    p.add_argument("--cutoff", type=float, default=20.0, help="low-pass cutoff for q and tau [Hz] (default 20: well above the motion, its tracking transients included)")
+    p.add_argument("--derivatives", choices=["filtered", "logged"], default="filtered",
+                   help="filtered: qd, qdd from q (default); logged: the logged qd (noise-free simulations)")
+    p.add_argument("--coulomb-velocity", dest="coulomb_velocity", type=float, default=0.01,
+                   help="the Coulomb column's tanh(qd / v) velocity [rad/s] (default 0.01)")
+    p.add_argument("--lambdas", metavar="L1,L2,...",
+                   help="the grid for the log-det regularization weight, chosen on held-out blocks of the data "
+                        "(default 1e-7, 1e-6, ..., 100)")
+    p.add_argument("--allow-unexcited", dest="allow_unexcited", action="store_true",
+                   help="continue when some base parameters are not excited (they are left to the prior)")
+    p.add_argument("-v", "--verbose", action="store_true", help="print the base parameters with their standard errors")
+    p.set_defaults(func=_identify)
 
     p = sub.add_parser("replay", help="a self-contained 3D replay (HTML) of a saved result folder")
     p.add_argument("result_dir", metavar="RESULT_DIR", help="a folder written by gtc simulate / Result.save")
