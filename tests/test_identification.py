@@ -337,3 +337,35 @@ def test_gtc_excite_writes_a_runnable_scenario_within_the_limits(tmp_path, capsy
         from gtc.identification.excitation import excite
 
         excite(sc.robot, sc.robot.position_upper, harmonics=1, samples=10, iterations=1)
+
+
+def test_identify_and_excite_never_overwrite_a_users_file(tmp_path, capsys):
+    """gtc identify -o and gtc excite -o go through gtc's one writer: a user's file is
+    refused before any work, gtc's own output of the same kind is replaced."""
+    from pathlib import Path
+
+    from gtc.cli import main
+
+    robot = gtc.Robot.lwr4plus("cad", armature=0.1)
+    _run(robot, seconds=1.0, seed=1, save=tmp_path / "train")
+    mine = tmp_path / "mine.urdf"
+    mine.write_text("<robot name='mine'/>")
+    assert main(["identify", str(tmp_path / "train"), "-o", str(mine)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "-o:" in err[0] and "a file gtc did not write" in err[0]
+    assert mine.read_text() == "<robot name='mine'/>"
+    # a user's side file next to a new name is refused too
+    (tmp_path / "new.gtc.json").write_text("{}")
+    assert main(["identify", str(tmp_path / "train"), "-o", str(tmp_path / "new.urdf")]) == 2
+    assert "-o (side file):" in capsys.readouterr().err and not (tmp_path / "new.urdf").exists()
+    # gtc's own identified model is replaced, and still loads
+    out = tmp_path / "identified.urdf"
+    for _ in range(2):
+        assert main(["identify", str(tmp_path / "train"), "-o", str(out), "--lambdas", "1"]) == 0
+    capsys.readouterr()
+    assert gtc.Robot.from_urdf(out).nv == 7
+    # an excitation onto a user's file is refused before the optimization
+    src = Path(__file__).resolve().parents[1] / "examples" / "fr3_tracking.toml"
+    (tmp_path / "mine.toml").write_text("# mine\n")
+    assert main(["excite", str(src), "-o", str(tmp_path / "mine.toml")]) == 2
+    assert "a file gtc did not write" in capsys.readouterr().err and (tmp_path / "mine.toml").read_text() == "# mine\n"

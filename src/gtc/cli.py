@@ -498,8 +498,9 @@ def _identify(args) -> int:
     from .identification import IdentificationError, identify, load_run, prior_robot, validate, validation_text
     from .models.robot import Robot
 
-    if not args.o.endswith(".urdf"):
-        raise ValueError(f"-o: expected a file name ending in .urdf, got {args.o!r}")
+    from .identification.output import check_writable
+
+    check_writable(args.o, "-o")  # before any run is read or any work done
     options = dict(cutoff=args.cutoff, derivatives=args.derivatives)
     runs = [load_run(d, **options) for d in args.run_dirs]
     held_out = load_run(args.validate, **options) if args.validate else None
@@ -539,18 +540,20 @@ def _identify(args) -> int:
 def _excite(args) -> int:
     from pathlib import Path
 
+    from ._results_dir import check_file_writable, file_marker, write_file
     from .identification.excitation import excite, scenario_text
-    from .identification.output import _write_text
     from .simulation.scenario_file import load_scenario
 
     if not args.o.endswith(".toml"):
         raise ValueError(f"-o: expected a file name ending in .toml, got {args.o!r}")
+    check_file_writable(args.o, "scenario", "-o")  # before the optimization
     sc = load_scenario(args.scenario)
     q0 = sc.trajectory.sample(0.0)[0][0] if sc.q0 is None else sc.q0
     ex = excite(sc.robot, q0, period=args.period, harmonics=args.harmonics, samples=args.samples, margin=args.margin,
                 velocity_scale=args.velocity_scale, max_acceleration=args.max_acceleration,
                 torque_scale=args.torque_scale, iterations=args.iterations, seed=args.seed)
-    _write_text(Path(args.o), scenario_text(Path(args.scenario).read_text(), ex, args.periods))
+    text = f"# {file_marker('scenario')}\n" + scenario_text(Path(args.scenario).read_text(), ex, args.periods)
+    write_file(Path(args.o), text, "scenario", "-o")
     print(f"{sc.robot.name}: {args.harmonics} harmonics of a {args.period:g} s period around the scenario's start; "
           f"cond(Y_base) {ex.initial_condition:.4g} -> {ex.condition:.4g}")
     print(f"  wrote {args.o} ({args.periods} period(s), {args.periods * args.period:g} s; the input's robot, controller, "

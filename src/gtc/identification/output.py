@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Optional
@@ -75,23 +74,19 @@ def side_file_defaults(urdf_path, armature, locked_joints, locked_positions, ee_
     return armature, locked_joints, locked_positions, ee_frame
 
 
-def _write_text(path: Path, text: str) -> None:
-    """Write one file whole (temporary file, then a rename): the single place the
-    identification writes files. To move to gtc._results_dir's single-file writer."""
-    path = Path(path)
-    if path.is_dir():
-        raise ValueError(f"-o: '{path}' is a folder, expected a file name (e.g. identified.urdf)")
-    if not path.parent.is_dir():
-        raise ValueError(f"-o: the folder of '{path}' does not exist")
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+URDF_KIND, SIDE_KIND = "identified-urdf", "identified-model"
+
+
+def check_writable(path, name: str = "-o") -> tuple:
+    """Refuse, before any work, an identified URDF's target or its side file that
+    gtc must not write (gtc._results_dir's single-file rules: a new file, or gtc's own
+    file of the same kind); returns both paths."""
+    from .._results_dir import check_file_writable
+
+    path = Path(os.fspath(path))
+    if path.suffix != ".urdf":
+        raise ValueError(f"{name}: expected a file name ending in .urdf, got {str(path)!r}")
+    return check_file_writable(path, URDF_KIND, name), check_file_writable(side_file(path), SIDE_KIND, f"{name} (side file)")
 
 
 def identified_urdf(robot, theta) -> str:
@@ -145,6 +140,12 @@ def write_identified(path, robot, theta, *, nv: int, armature, viscous, coulomb,
         "units": {"armature": "kg m^2", "viscous": "Nm s/rad", "coulomb": "Nm", "coulomb_velocity": "rad/s"},
         "source": source,
     }
-    _write_text(path, xml)
-    _write_text(side_file(path), json.dumps(side, indent=2) + "\n")
+    from .._results_dir import file_marker, write_file
+
+    # each file carries gtc's marker (a comment before the URDF's root, the side file's
+    # first key), so that gtc replaces only its own identified models
+    check_writable(path, "path")
+    write_file(path, f"<!-- {file_marker(URDF_KIND)} -->\n" + xml, URDF_KIND, "path")
+    write_file(side_file(path), json.dumps({"gtc_file": file_marker(SIDE_KIND), **side}, indent=2) + "\n", SIDE_KIND,
+               "path (side file)")
     return path, side_file(path)
