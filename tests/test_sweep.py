@@ -482,3 +482,17 @@ def test_torque_rate_points_are_checked_at_load_on_the_elastic_plant(tmp_path, c
     f.write_text('base = "base.toml"\nduration = 0.02\n[grid]\ntorque_rate = [1000.0, 3000.0]\nk = [0.0]\n')
     rows = run_sweep(load_sweep(f), tmp_path / "ok", serial=True, progress=False)["rows"]
     assert [r["error"] for r in rows] == ["", ""]
+
+
+def test_a_point_whose_adaptive_law_froze_is_counted_invalid(tmp_path):
+    """adaptation_scale = 1e12 freezes the natural law on every step: the point is
+    not a result of the law (it said '0 diverged or invalid' before)."""
+    from gtc.analysis.sweep import load_sweep, run_point
+
+    f = tmp_path / "s.toml"
+    f.write_text(f'name = "frozen"\nbase = "{ROOT / "examples" / "lwr_payload_adaptive.toml"}"\nduration = 0.2\n\n'
+                 "[grid]\nadaptation_scale = [1.0, 1e12]\n")
+    spec = load_sweep(f)
+    rows = {p["adaptation_scale"]: run_point(spec, p) for p in spec.points}
+    assert rows[1.0]["error"] == "" and not rows[1.0]["diverged"]
+    assert "the adaptive law did not adapt" in rows[1e12]["error"] and "adaptation steps frozen" in rows[1e12]["error"]

@@ -420,6 +420,10 @@ def run_point(spec: SweepSpec, p: dict) -> dict:
         row["tau_peak"] = float(max(m["tau_peak_per_joint"])) if m["tau_peak_per_joint"] else math.nan
         row["diverged"] = not res.success
         row["error"] = res.message
+        if res.success and m.get("adapting") is False:  # an adaptive law that did not adapt is no result of it
+            tried, frozen = m.get("adaptation_steps", 0), m.get("frozen_steps", 0)
+            row["error"] = (f"the adaptive law did not adapt: {frozen} of {tried} adaptation steps frozen "
+                            "(a gain beyond what dt resolves)")
     except (ValueError, RuntimeError) as e:  # invalid gains or parameters, a singular task: recorded, the sweep goes on
         row["error"] = f"{type(e).__name__}: {e}"
     row["wall_time"] = time.perf_counter() - t0
