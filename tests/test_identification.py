@@ -369,3 +369,28 @@ def test_identify_and_excite_never_overwrite_a_users_file(tmp_path, capsys):
     (tmp_path / "mine.toml").write_text("# mine\n")
     assert main(["excite", str(src), "-o", str(tmp_path / "mine.toml")]) == 2
     assert "a file gtc did not write" in capsys.readouterr().err and (tmp_path / "mine.toml").read_text() == "# mine\n"
+
+
+def test_a_robot_runs_lost_ticks_are_filled_and_long_gaps_refused():
+    """A tick the robot's clock skipped (a lost packet) has no row: short, rare gaps are
+    interpolated before the filter; the estimate is that of the full run to the
+    interpolation's error. Long or many gaps, or 'logged' derivatives, are refused."""
+    import dataclasses
+
+    from gtc.identification.identify import RunError, samples_from_result
+
+    robot = gtc.Robot.lwr4plus("cad", armature=0.1)
+    res, _ = _run(robot, seconds=1.0, seed=1)
+    full = samples_from_result(res)
+    keep = np.ones(res.t.size, dtype=bool)
+    keep[[300, 301, 500, 777]] = False  # a gap of two ticks and two of one
+    cut = dataclasses.replace(res, **{k: v[keep] for k, v in res.arrays().items()})
+    gappy = samples_from_result(cut)
+    assert gappy.q.shape == full.q.shape
+    np.testing.assert_allclose(gappy.tau, full.tau, atol=0.05 * np.abs(full.tau).max())
+    np.testing.assert_allclose(gappy.q, full.q, atol=1e-4)
+    keep[100:110] = False  # ten ticks in a row
+    with pytest.raises(RunError, match=r"tick\(s\) missing from t \(longest gap 10\); expected every tick, or gaps of at most 5"):
+        samples_from_result(dataclasses.replace(res, **{k: v[keep] for k, v in res.arrays().items()}))
+    with pytest.raises(RunError, match=r"derivatives='logged' needs every tick"):
+        samples_from_result(cut, derivatives="logged")

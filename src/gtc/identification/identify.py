@@ -43,12 +43,17 @@ class Run:
     joint_names: tuple = ()
 
 
+MAX_GAP_TICKS = 5  # the longest run of missing ticks (lost packets) filled by interpolation
+MAX_GAP_SHARE = 0.01  # and at most this share of the run
+
+
 def samples_from_result(result, *, derivatives: str = "filtered", cutoff: float = 20.0, source: str = "result",
                         min_samples: int = 50) -> Run:
     """A Run from a gtc.Result. The torque is result.tau_applied: on a robot (gtc run) the
     measured joint torque tau_J, in simulation the torque the plant got.
 
-    derivatives="filtered" (for measured data): q_meas and tau low-passed at cutoff [Hz]
+    derivatives="filtered" (for measured data): q_meas and tau (a robot run's few lost
+    ticks filled by linear interpolation: MAX_GAP_TICKS, MAX_GAP_SHARE) low-passed at cutoff [Hz]
     with zero phase, qd and qdd by central differences (gtc.identification.derivatives),
     the filter's edge samples dropped. "logged": the logged true state q, qd and
     qdd = (qd[k+1] - qd[k]) / dt, exact for the semi-implicit Euler plant (for checks on
@@ -59,10 +64,25 @@ def samples_from_result(result, *, derivatives: str = "filtered", cutoff: float 
     T = t.size
     if T < 3:
         raise RunError(f"{source}: too short for identification: {T} samples (expected at least {min_samples})")
-    dt = float(t[1] - t[0])
-    if not (dt > 0) or np.any(np.abs(np.diff(t) - dt) > 1e-6 * dt):
+    dt = float(np.median(np.diff(t)))
+    steps = np.diff(t) / dt if dt > 0 else np.zeros(0)
+    whole = np.round(steps)
+    if not (dt > 0) or np.any(np.abs(steps - whole) > 1e-6) or np.any(whole < 1):
         raise RunError(f"{source}: the samples are not evenly spaced in t (every tick must be logged, log_every = 1)")
-    tau = np.asarray(result.tau_applied, dtype=np.float64)
+    q_meas, tau = np.asarray(result.q_meas, dtype=np.float64), np.asarray(result.tau_applied, dtype=np.float64)
+    filled = int(np.sum(whole - 1))
+    if filled:
+        # a robot run's lost packets: a tick the robot's clock skipped has no sample; short,
+        # rare gaps are filled by linear interpolation before the zero-phase filter
+        if derivatives == "logged" or whole.max() - 1 > MAX_GAP_TICKS or filled > MAX_GAP_SHARE * T:
+            raise RunError(f"{source}: {filled} tick(s) missing from t (longest gap {int(whole.max()) - 1}); "
+                           f"expected every tick, or gaps of at most {MAX_GAP_TICKS} tick(s) filling at most "
+                           f"{MAX_GAP_SHARE:.0%} of the run" + (" (derivatives='logged' needs every tick)"
+                                                                 if derivatives == "logged" else ""))
+        grid = t[0] + dt * np.arange(int(whole.sum()) + 1)  # every tick, the missing ones too
+        q_meas = np.stack([np.interp(grid, t, q_meas[:, j]) for j in range(q_meas.shape[1])], axis=1)
+        tau = np.stack([np.interp(grid, t, tau[:, j]) for j in range(tau.shape[1])], axis=1)
+        T = grid.size
     if derivatives == "logged":
         q, qd = np.asarray(result.q, dtype=np.float64), np.asarray(result.qd, dtype=np.float64)
         qdd = np.diff(qd, axis=0) / dt
@@ -72,7 +92,7 @@ def samples_from_result(result, *, derivatives: str = "filtered", cutoff: float 
         if T <= 2 * e + min_samples:
             raise RunError(f"{source}: too short for identification: {T} samples at dt = {dt:g} s, expected more than "
                            f"{2 * e + min_samples} ({e} at each end for the {cutoff:g} Hz filter, and {min_samples})")
-        q, qd, qdd = differentiate(result.q_meas, dt, cutoff)
+        q, qd, qdd = differentiate(q_meas, dt, cutoff)
         tau = filter_signal(tau, dt, cutoff, name="tau_applied")
         q, qd, qdd, tau = (x[e:T - e] for x in (q, qd, qdd, tau))
     if q.shape[0] < min_samples:
