@@ -68,6 +68,9 @@ def test_the_base_error_compares_what_the_torque_sees(study):
     # generous: measured 0.62 (prior) -> 0.011 (consistent); half the prior's leaves 25x of margin
     assert study["base_error"]["consistent"] < 0.5 * study["base_error"]["prior"]
     assert study["armature"]["plant"] == pytest.approx(list(setup.plant_robot.armature))
+    # by construction: the first joint's rotor and link 1 turn about the same vertical axis only, so its
+    # armature is seen only together with link 1's inertia about that axis
+    assert study["armature"]["alone"][0] is False
 
 
 def test_the_held_out_torque_rms_is_the_written_models_prediction(study):

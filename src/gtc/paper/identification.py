@@ -17,8 +17,10 @@ The setup is the paper's (gtc.paper.experiments.paper_setup), nothing invented h
    got), validate on the second;
 4. against the CAD set the plant used: the base-parameter relative error
    |pi_b(theta) - pi_b(theta_cad)| / |pi_b(theta_cad)| (both projected onto the same base,
-   gtc.identification.base_parameters of the prior), the armature and friction per joint,
-   and the held-out torque RMS of the prior, OLS and the consistent estimate;
+   gtc.identification.base_parameters of the prior), the armature and friction per joint
+   (with which armatures the data can see on their own: the others enter only in a base
+   combination, split by the prior), the relative gravity error at Exp. 3's pose, and the
+   held-out torque RMS of the prior, OLS and the consistent estimate;
 5. Exp. 3's zero-stiffness hold (K = -H Omega, H = Exp. 3's, the pose exp3_q, no push, as
    experiment3's sag run; seed 1, 7 s) on the CAD plant, twice: with the identified-set
    controller (the known sag, exp3.sag) and with a GTC on the identified model
@@ -78,6 +80,21 @@ def _sag_hold(setup, controller_robot: Robot, plant_robot: Robot, name: str):
     return simulate(sc, raise_on_failure=False)
 
 
+def alone(base, indices) -> list:
+    """Whether each parameter theta_i (i in indices) is identifiable on its own: e_i in the
+    row space of the base map theta -> pi_b(theta) (otherwise only a combination with
+    others is, and its split comes from the prior)."""
+    p = len(base.names)
+    P = np.column_stack([base.project(e) for e in np.eye(p)])  # (r, p)
+    out = []
+    for i in indices:
+        e = np.zeros(p)
+        e[i] = 1.0
+        c = np.linalg.lstsq(P.T, e, rcond=None)[0]
+        out.append(bool(np.linalg.norm(P.T @ c - e) < 1e-8))
+    return out
+
+
 def sag_of(result, q_des) -> float:
     """||q(T) - q_des|| at the end of a hold [rad] (experiment3's sag)."""
     return float(np.linalg.norm(np.asarray(result.q)[-1] - np.asarray(q_des, float)))
@@ -85,8 +102,9 @@ def sag_of(result, q_des) -> float:
 
 def lwr_study(quick: bool = False) -> dict:
     """The study of the module docstring; a dict of its numbers and runs (units in the
-    keys' comments below). quick=True (tests): a shorter excitation optimization and
-    records of 2 periods instead of 4, every other setting the same."""
+    keys' comments below). quick=True (tests): a shorter excitation optimization (10
+    SLSQP iterations instead of 50) and records of 2 periods instead of 4, every other
+    setting the same."""
     setup = paper_setup(quick=quick)
     ctrl = setup.controller_robot
     n = ctrl.nv
@@ -122,6 +140,10 @@ def lwr_study(quick: bool = False) -> dict:
         "identified": _sag_hold(setup, model, setup.plant_robot, "sag, identified-model controller"),
         "no_mismatch": _sag_hold(setup, ctrl, setup.interaction_plant_robot, "zero-stiffness wander, no model error"),
     }
+    # the gravity error at the hold's pose, relative (experiment3's gravity_mismatch)
+    g_cad = setup.plant_robot.gravity(setup.exp3_q)
+    gravity = {k: float(np.linalg.norm(r.gravity(setup.exp3_q) - g_cad) / np.linalg.norm(g_cad))
+               for k, r in (("prior", ctrl), ("identified", model))}
     sags = {k: sag_of(r, setup.exp3_q) for k, r in sag_runs.items()}
     ratio = sags["identified"] / sags["prior"]
     return {
@@ -137,12 +159,14 @@ def lwr_study(quick: bool = False) -> dict:
         # per joint: [kg m^2], [Nm s/rad], [Nm]
         "joint_names": list(ctrl.joint_names),
         "armature": {"plant": e_cad["armature"].tolist(), "identified": e_hat["armature"].tolist(),
-                     "ols": e_ols["armature"].tolist(), "model": model.armature.tolist()},
+                     "ols": e_ols["armature"].tolist(), "model": model.armature.tolist(),
+                     "alone": alone(base, range(10 * n, 11 * n))},
         "viscous": {"plant": e_cad["viscous"].tolist(), "identified": e_hat["viscous"].tolist(),
                     "ols": e_ols["viscous"].tolist()},
         "coulomb": {"plant": e_cad["coulomb"].tolist(), "identified": e_hat["coulomb"].tolist(),
                     "ols": e_ols["coulomb"].tolist()},
         "validation": val,  # held-out torque RMS [Nm] (gtc.identification.validate)
+        "gravity_mismatch": gravity,  # ||g(q) - g_cad(q)|| / ||g_cad(q)|| at exp3_q
         "sag": sags,  # [rad]
         "sag_ratio": ratio,
         "sag_disappears": bool(ratio < DISAPPEARS_BELOW),
@@ -164,16 +188,19 @@ def study_text(s: dict) -> str:
         f"OLS {be['ols']:.4g}, consistent {be['consistent']:.4g} (lambda {s['lambda']:.3g})",
         f"consistent estimate: min pseudo-inertia eigenvalue {min(s['min_eigenvalue']):.3g} kg m^2 (OLS "
         f"{min(s['min_eigenvalue_ols']):.3g})",
-        f"  {'joint':<12}{'armature':>20}{'viscous':>20}{'Coulomb':>20}",
+        f"  {'joint':<12}{'armature [kg m^2]':>20}{'viscous [Nm s/rad]':>20}{'Coulomb [Nm]':>20}",
         f"  {'':<12}{'plant / identified':>20}{'plant / identified':>20}{'plant / identified':>20}",
     ]
     for j, name in enumerate(s["joint_names"]):
         cells = "".join(f"{s[k]['plant'][j]:>9.4g} / {s[k]['identified'][j]:<8.4g}" for k in ("armature", "viscous", "coulomb"))
-        lines.append(f"  {name:<12}{cells}")
+        lines.append(f"  {name:<12}{cells}" + ("" if s["armature"]["alone"][j] else "  (armature: only in a combination)"))
     lines.append("held-out torque RMS [Nm]: " + ", ".join(f"{k} {v[k]['rms_all']:.4g}" for k in ("prior", "ols", "consistent")))
     lines.append("  per joint: " + "; ".join(
         f"{name} " + "/".join(f"{v[k]['rms'][j]:.3g}" for k in ("prior", "ols", "consistent"))
         for j, name in enumerate(v["joint_names"])) + " (prior/OLS/consistent)")
+    gm = s["gravity_mismatch"]
+    lines.append(f"gravity error at Exp. 3's pose, relative to the CAD plant's: identified set {gm['prior']:.4g}, "
+                 f"identified model {gm['identified']:.4g}")
     sg = s["sag"]
     lines.append(f"zero-stiffness sag on the CAD plant: identified-set controller {sg['prior']:.4g} rad, identified model "
                  f"{sg['identified']:.4g} rad (ratio {s['sag_ratio']:.3g}); no model error (wander) {sg['no_mismatch']:.3g} rad")
