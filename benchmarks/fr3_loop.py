@@ -8,7 +8,11 @@ the observer, the command filter, the full log): the loop's own `loop_time` per
 tick (readOnce returns -> writeOnce returns), the median of one short run per
 round. Side "law" is the law's share of it (`law_time`: the law, g(q), the
 observer, the filter). Side B is GTC.torque from Python with out= (one call of
-the same controller). The sides alternate round by round in this process. Prints
+the same controller). The sides alternate round by round in this process. The
+"paced" side runs the same loop with the stand-in robot waiting 1 ms between
+states, as a robot does: its caches and branch predictors cool between ticks,
+and its tick costs about 3x the back-to-back one (measured against franky-sim
+too, whose runs log the same loop_time). Prints
 run.py's pair lines (FOREIGN); --summary prints the percentiles over every tick of
 every round against the ~300 us that FCI leaves a client. Nothing is asserted.
 """
@@ -39,8 +43,8 @@ def measure(rounds: int, seconds: float = 0.3, calls: int = 300) -> dict:
     q = sc.trajectory.q0.copy()
     qd, out = np.zeros(7), np.zeros(7)
 
-    def loop_run():
-        client, _ = standin.client(sc.robot, sc.trajectory.q0)
+    def loop_run(period=0.0):
+        client, _ = standin.client(sc.robot, sc.trajectory.q0, period=period)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             res = gtc.run(sc, robot_ip="127.0.0.2", hardware=hw, client=client)
@@ -54,7 +58,7 @@ def measure(rounds: int, seconds: float = 0.3, calls: int = 300) -> dict:
         return (time.perf_counter() - t0) / calls
 
     loop_run(), gtc_call()  # warm up
-    a, law, b, every_loop, every_law = [], [], [], [], []
+    a, law, paced, b, every_loop, every_law, every_paced = [], [], [], [], [], [], []
     for k in range(rounds):
         if k % 2:
             b.append(gtc_call())
@@ -63,12 +67,17 @@ def measure(rounds: int, seconds: float = 0.3, calls: int = 300) -> dict:
         law.append(float(np.median(wt)))
         every_loop.append(lt)
         every_law.append(wt)
+        if k % 4 == 0:  # paced at 1 kHz (a quarter of the rounds: each takes real time)
+            pt, _ = loop_run(period=1e-3)
+            paced.append(float(np.median(pt)))
+            every_paced.append(pt)
         if not k % 2:
             b.append(gtc_call())
-    every_loop, every_law = np.concatenate(every_loop), np.concatenate(every_law)
+    every_loop, every_law, every_paced = (np.concatenate(x) for x in (every_loop, every_law, every_paced))
     pct = lambda x: {p: float(np.percentile(x, p) * 1e6) for p in (50, 99)} | {"max": float(x.max() * 1e6)}
     return {"loop_us": [x * 1e6 for x in a], "law_us": [x * 1e6 for x in law], "gtc_us": [x * 1e6 for x in b],
-            "loop_percentiles_us": pct(every_loop), "law_percentiles_us": pct(every_law),
+            "paced_us": [x * 1e6 for x in paced], "loop_percentiles_us": pct(every_loop),
+            "law_percentiles_us": pct(every_law), "paced_percentiles_us": pct(every_paced),
             "ticks": int(every_loop.size), "budget_us": FCI_BUDGET_US}
 
 
@@ -81,12 +90,18 @@ def main(argv=None) -> int:
     m = measure(8 if args.quick else args.rounds)
     if args.summary:
         lp = m["loop_percentiles_us"]
+        pp = m["paced_percentiles_us"]
         print(json.dumps({"ticks": m["ticks"], "loop_us": lp, "law_us": m["law_percentiles_us"],
-                          "loop_p99_share_of_fci_budget": lp[99] / m["budget_us"]}, indent=2))
+                          "loop_paced_at_1kHz_us": pp, "loop_p99_share_of_fci_budget": lp[99] / m["budget_us"],
+                          "paced_loop_p99_share_of_fci_budget": pp[99] / m["budget_us"]}, indent=2))
         return 0
     name = "FR3 loop tick (read, GTC law, g, observer, filter, log, write; stand-in robot)"
     print(json.dumps({"kind": "pair", "a": name, "b": "GTC.torque (Python, out=)", "a_samples": m["loop_us"],
                       "b_samples": m["gtc_us"], "unit": "us", "robot": "fr3", "check": ""}), flush=True)
+    paced = "FR3 loop tick paced at 1 kHz (sleeping between ticks as on a robot; stand-in robot)"
+    n = len(m["paced_us"])
+    print(json.dumps({"kind": "pair", "a": paced, "b": name, "a_samples": m["paced_us"], "b_samples": m["loop_us"][:n],
+                      "unit": "us", "robot": "fr3", "check": ""}), flush=True)
     print(json.dumps({"kind": "pair", "a": "the law's share (law, g, observer, filter)", "b": name, "contains": True,
                       "a_samples": m["law_us"], "b_samples": m["loop_us"], "unit": "us", "robot": "fr3",
                       "check": ""}), flush=True)

@@ -108,9 +108,10 @@ def test_the_loop_benchmark_reads_through_run_py():
     finally:
         sys.path.pop(0)
     rows, note = run.foreign_rows("benchmarks/fr3_loop.py", "FR3 loop (gtc.hardware)", quick=True)
-    assert note == "" and len(rows) == 2
-    loop, share = rows
+    assert note == "" and len(rows) == 3
+    loop, paced, share = rows
     assert loop["robot"] == "fr3" and loop["rounds"] == 8 and loop["a"]["median"] > loop["b"]["median"] > 0
+    assert paced["rounds"] == 2 and paced["a"]["median"] > 0  # one paced round in four
     assert share["pair"]["contains"] and 0 < share["ratio"]["median"] < 1
 
 

@@ -15,6 +15,7 @@ physics of a run is tested against franky-sim.
 from __future__ import annotations
 
 import enum
+import time
 from typing import Optional
 
 import numpy as np
@@ -66,10 +67,13 @@ class State:
 
 
 def client(robot, q0, *, reflex_at: Optional[int] = None, leave_move_at: Optional[int] = None,
-           realtime_exception: bool = False):
+           realtime_exception: bool = False, period: float = 0.0):
     """(a module-like client, its record): the record counts automatic_error_recovery
     calls ("recovery"), keeps the RealtimeConfig it was given ("config") and every
-    command written ("written": (tau, motion_finished))."""
+    command written ("written": (tau, motion_finished)). period [s] > 0: readOnce
+    returns no sooner than period after the previous one (sleeping, as a loop waits
+    for the robot's next state), so that the loop runs paced like on a robot, with
+    its caches cooling between ticks; 0: back to back."""
     record = {"recovery": 0, "config": None, "written": []}
 
     class Model:
@@ -85,11 +89,15 @@ def client(robot, q0, *, reflex_at: Optional[int] = None, leave_move_at: Optiona
 
     class Control:
         def __init__(self):
-            self.k = 0
+            self.k, self.last = 0, None
             self.state = State(robot, q0)
             self.state.robot_mode = RobotMode.Move
 
         def readOnce(self):
+            if period > 0 and self.last is not None:
+                while time.perf_counter() - self.last < period:
+                    time.sleep(min(2e-4, period / 5))
+            self.last = time.perf_counter()
             if reflex_at is not None and self.k == reflex_at:
                 raise ControlException("libfranka: Move command aborted: motion aborted by reflex! [\"joint_reflex\"]")
             if leave_move_at is not None and self.k >= leave_move_at:
