@@ -161,3 +161,16 @@ def test_a_time_varying_beta_and_a_callable_controller_get_the_phase_time(sc):
         res = gtc.run(dataclasses.replace(sc, controller=law), robot_ip="127.0.0.2", client=client)
     assert res.success and len(times) == len(calls["written"]) and min(times) == 0.0 and max(times) >= 0.499
     assert np.allclose([tau for tau, _ in calls["written"]], 0.0)
+
+
+def test_s_v_and_the_observer_come_from_the_log(sc):
+    """s, V and tau_ext_hat are computed from the logged ticks after the run (the loop runs
+    the law alone): s is (8) of the logged errors, V is (15) >= 0, and on a robot that
+    holds still with tau_J = g(q) the observer sees no external torque."""
+    client, _ = standin.client(sc.robot, sc.trajectory.q0)
+    with pytest.warns(RealtimeWarning):
+        res = gtc.run(sc, robot_ip="127.0.0.2", client=client)
+    Omega = sc.controller.Omega
+    np.testing.assert_allclose(res.s, (res.qd - res.qd_des) + Omega * (res.q - res.q_des), atol=1e-12)
+    assert np.all(np.isfinite(res.V)) and np.all(res.V >= 0) and res.V[-1] > 0  # the arm stays while q_des moves
+    np.testing.assert_allclose(res.tau_ext_hat, 0.0, atol=1e-9)

@@ -3,8 +3,9 @@
     result = gtc.run(scenario, robot_ip="172.16.0.2")     # or: gtc run SCENARIO.toml --robot-ip IP --out DIR
 
 Any joint-space controller of gtc (GTC, PD+, Slotine-Li, the adaptive laws,
-the baselines; the momentum observer alongside) tracks the scenario's
-trajectory on the robot. The robot's Result is a folder like `gtc simulate`'s.
+the baselines) tracks the scenario's trajectory on the robot, with the momentum
+observer's estimate of the external torque in the log. The robot's Result is a
+folder like `gtc simulate`'s.
 
 What it sends. FCI applies tau_c = tau_d + g_robot(q) (+ its friction
 compensation on the real arm), so the loop sends the law without gravity:
@@ -34,7 +35,9 @@ error or a reflex, or the connection is lost (libfranka raises: no command can
 be sent any more). Each is one line in Result.message and the log up to that
 tick is kept. automatic_error_recovery() runs only with recover = true.
 
-What it logs. Per tick of the track phase, the Result's arrays (q, qd as
+What it logs. The loop itself runs the law and the command filter alone; s, V
+and the observer (which feed nothing back) are computed from the log after the
+run, to the same values. Per tick of the track phase, the Result's arrays (q, qd as
 measured, q_des..., tau_cmd = the law with gravity, tau_applied = tau_J, the
 measured joint torque) and the robot's: tau_d (sent), tau_J_d (the robot's
 record of the last command), loop_time (read -> write, our own cost),
@@ -388,20 +391,14 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
     N = Tm + T + Tr + 2
     L = {k: np.zeros((N, n)) for k in ("q", "qd", "q_des", "qd_des", "qdd_des", "tau_cmd", "tau_d", "tau_J", "tau_J_d",
                                          "tau_ext", "tau_ext_hat", "s")}
-    L.update({k: np.zeros(N) for k in ("tick", "V", "loop_time", "law_time", "wait_time", "success_rate")})
+    L.update({k: np.zeros(N) for k in ("tick", "phase_time", "V", "loop_time", "law_time", "wait_time", "success_rate")})
     L["phase"] = np.zeros(N, dtype=np.int8)
     L["rate_limited"] = np.zeros(N, dtype=bool)
     L["saturated"] = np.zeros(N, dtype=bool)
-    observer = None
-    if sc.observer_gain is not None:
-        from ..control.observer import MomentumObserver
-
-        observer = MomentumObserver(robot, gain=sc.observer_gain, dt=DT)
     ctrl = sc.controller
     adaptive = isinstance(ctrl, AdaptiveGTC)
     if adaptive:  # the estimate used at each tick, as simulate logs it
         L["pi_hat"] = np.zeros((N, len(ctrl.parameters)))
-    internals = isinstance(ctrl, GTC) and sc.log_lyapunov
     # the law at the phase's time t [s] (a GTC's beta(t), a callable controller's t)
     if isinstance(ctrl, GTC):
         torque = lambda t, q, qd, a, b, c: ctrl.torque(q, qd, a, b, c, t=t)
@@ -446,8 +443,6 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
                     phase, start_k, hold = 2, k, q.copy()
                 if phase == 0 and k - start_k >= Tm:
                     phase, start_k = 1, start_k + Tm
-                    if observer is not None:
-                        observer.reset(q, qd)
                 if phase == 1 and k - start_k >= T:
                     phase, start_k = 2, start_k + T
                 i = k - start_k
@@ -461,26 +456,21 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
                 # the law, without gravity (the robot adds its own)
                 if adaptive:
                     L["pi_hat"][rows] = ctrl.parameters
-                # the law and the observer; any error in them ends the run with the
-                # damped ramp-down, on the damping alone (the law is not called again)
+                # the law alone (s, V and the observer are computed from the log after the
+                # run); any error in it ends the run with the damped ramp-down, on the
+                # damping alone (the law is not called again)
                 if not fallback:
                     try:
-                        if internals and phase == 1:
-                            tau, inner = ctrl.torque_and_internals(q, qd, *r, t=i * DT)
-                            L["s"][rows], L["V"][rows] = inner.s, inner.V
-                        else:
-                            tau = np.asarray(torque(i * DT, q, qd, *r), dtype=float)
-                            L["s"][rows], L["V"][rows] = np.nan, np.nan
+                        tau = np.asarray(torque(i * DT, q, qd, *r), dtype=float)
                         L["tau_cmd"][rows] = tau
                         np.subtract(tau, robot.gravity(q), out=raw)
-                        L["tau_ext_hat"][rows] = observer.update(q, qd, tau_J) if observer is not None and phase == 1 else np.nan
                     except Exception as e:
                         failure = failure or f"controller error at t = {i * DT:.3f} s of the {PHASES[phase]} phase: {type(e).__name__}: {e}"
                         fallback, phase, start_k, hold = True, 2, k, q.copy()
                         i, last = 0, False
                 if fallback:
                     np.multiply(-D, qd, out=raw)
-                    L["tau_cmd"][rows] = L["tau_ext_hat"][rows] = np.nan
+                    L["tau_cmd"][rows] = np.nan
                 else:
                     if phase == 1:
                         raw += tau_virtual[i]
@@ -505,7 +495,7 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
                                 ("tau_d", tau_d), ("tau_J", tau_J), ("tau_J_d", tau_J_d)):
                     L[name][rows] = v
                 L["tau_ext"][rows] = tau_virtual[i] if phase == 1 else 0.0
-                L["tick"][rows], L["phase"][rows] = k, phase
+                L["tick"][rows], L["phase"][rows], L["phase_time"][rows] = k, phase, i * DT
                 L["loop_time"][rows], L["law_time"][rows], L["wait_time"][rows] = t2 - t0, t1 - t0, t0 - t_write
                 L["success_rate"][rows] = state.control_command_success_rate
                 L["rate_limited"][rows], L["saturated"][rows] = rl, sat
@@ -524,8 +514,36 @@ def run(scenario: Scenario, *, robot_ip: Optional[str] = None, hardware: Optiona
                 errors = ""
             failure = f"the robot stopped the motion ({reason}" + (f"; errors: {errors}" if errors and errors != "[]" else "") + ")"
     elapsed = time.perf_counter() - t_wall
+    _after_the_loop(sc, L, rows)
     return _robot_result(sc, L, rows, failure, finished, flt, report, spec, ip, realtime, lost, elapsed, T, q0,
                          raise_on_failure, plf)
+
+
+def _after_the_loop(sc, L: dict, rows: int) -> None:
+    """s and V of (15) (the GTC family) and the momentum observer's estimate for the
+    track phase: pure functions of the logged inputs, computed after the run so that
+    the 1 kHz loop holds the law and the command filter alone. The same values as
+    live: the law is stateless and the observer steps through the same ticks."""
+    track = np.flatnonzero(L["phase"][:rows] == 1)
+    L["s"][:rows], L["V"][:rows], L["tau_ext_hat"][:rows] = np.nan, np.nan, np.nan
+    ctrl = sc.controller
+    if isinstance(ctrl, GTC) and sc.log_lyapunov:
+        for r in track:
+            if not np.all(np.isfinite(L["tau_cmd"][r])):
+                continue  # the law had failed here: no internals
+            _, inner = ctrl.torque_and_internals(L["q"][r], L["qd"][r], L["q_des"][r], L["qd_des"][r], L["qdd_des"][r],
+                                                 t=L["phase_time"][r])
+            L["s"][r], L["V"][r] = inner.s, inner.V
+    if sc.observer_gain is not None and track.size:
+        from ..control.observer import MomentumObserver
+
+        observer = MomentumObserver(sc.robot, gain=sc.observer_gain, dt=DT)
+        observer.reset(L["q"][track[0]], L["qd"][track[0]])
+        try:
+            for r in track:
+                L["tau_ext_hat"][r] = observer.update(L["q"][r], L["qd"][r], L["tau_J"][r])
+        except (ValueError, RuntimeError):
+            pass  # an estimate that overflowed: NaN from that tick on
 
 
 def _robot_result(sc, L, rows, failure, finished, flt, report, spec, ip, realtime, lost, elapsed, T, q0,
