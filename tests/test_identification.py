@@ -221,6 +221,52 @@ def test_the_consistent_estimate_is_physical_where_ols_is_not():
     np.testing.assert_allclose(extras["coulomb"][:6], fr.coulomb[:6], rtol=0.1)
 
 
+def test_the_validation_figure_plots_the_validations_own_arrays(tmp_path):
+    from gtc._results_dir import ResultsDirError, file_kind
+    from gtc.identification.plots import plot_validation, validation_figure, validation_series
+
+    robot = gtc.Robot.lwr4plus("cad", armature=0.1)
+    train, _ = _run(robot, seconds=1.0, seed=1)
+    held, _ = _run(robot, seconds=1.0, seed=2)
+    ident = identify([samples_from_result(train, derivatives="logged")], robot, consistent=False)
+    run = samples_from_result(held, cutoff=20.0)  # filtered: the edge samples are dropped, t starts later
+    v = validate(ident, run)
+    e = edge(run.dt, 20.0)
+    np.testing.assert_allclose(v["t"], np.asarray(held.t)[e:len(held.t) - e], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(v["predicted"]["ols"], ident.predict(run, ident.theta_ols))
+    # the rms in the table is that of the returned series
+    for k in ("prior", "ols", "consistent"):
+        rms = np.sqrt(np.mean((v["predicted"][k] - v["measured"]) ** 2, axis=0))
+        np.testing.assert_allclose(v[k]["rms"], rms, rtol=1e-12)
+    # the plotted series are views of validate's arrays, and the figure draws exactly them
+    series = validation_series(v)
+    assert [s["joint"] for s in series] == list(robot.joint_names)
+    fig = validation_figure(series)
+    for j, (s, ax) in enumerate(zip(series, fig.axes)):
+        assert s["t"] is v["t"] and np.shares_memory(s["measured"], v["measured"])
+        np.testing.assert_array_equal(s["measured"], run.tau[:, j])
+        lines = ax.get_lines()
+        assert [ln.get_label().split()[0] for ln in lines] == ["measured", "prior", "ols", "consistent"]
+        for ln, k in zip(lines, ("measured", "prior", "ols", "consistent")):
+            ref = v["measured"][:, j] if k == "measured" else v["predicted"][k][:, j]
+            np.testing.assert_array_equal(ln.get_ydata(), ref)
+            np.testing.assert_array_equal(ln.get_xdata(), v["t"])
+    # written through gtc's one writer: its marker is found, it is replaced, a user's file is refused
+    out = tmp_path / "validation.png"
+    for _ in range(2):
+        plot_validation(v, out)
+        assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and file_kind(out) == "identify-plot"
+    mine = tmp_path / "mine.png"
+    mine.write_bytes(b"\x89PNG\r\n\x1a\nmine")
+    with pytest.raises(ResultsDirError, match=r"path: .*mine\.png' is a file gtc did not write"):
+        plot_validation(v, mine)
+    assert mine.read_bytes() == b"\x89PNG\r\n\x1a\nmine"
+    with pytest.raises(ValueError, match=r"path: expected a file name ending in \.png, got '.*\.jpg'"):
+        plot_validation(v, tmp_path / "v.jpg")
+    with pytest.raises(ValueError, match=r"v: expected the output of gtc.identification.validate \(with 't'\)"):
+        validation_series({"joint_names": []})
+
+
 def test_the_consistent_estimate_fits_noise_free_data_from_a_wrong_prior():
     from gtc.simulation.plant import perturbed_urdf
 
@@ -279,10 +325,13 @@ def test_gtc_identify_writes_the_model_and_validates(tmp_path, capsys):
     _run(robot, seconds=2.0, seed=2, save=tmp_path / "held_out")
     out = tmp_path / "identified.urdf"
     rc = main(["identify", str(tmp_path / "train"), "-o", str(out), "--validate", str(tmp_path / "held_out"),
-               "--lambdas", "1e-3,1,100"])
+               "--lambdas", "1e-3,1,100", "--plots", str(tmp_path / "validation.png")])
     text = capsys.readouterr().out
     assert rc == 0, text
     assert "base parameters of 91" in text and "torque prediction on" in text and "lambda" in text
+    from gtc._results_dir import file_kind
+
+    assert f"wrote {tmp_path / 'validation.png'}" in text and file_kind(tmp_path / "validation.png") == "identify-plot"
     for col in ("prior", "ols", "consistent"):
         assert col in text
     side = read_side_file(out)
@@ -358,6 +407,15 @@ def test_identify_and_excite_never_overwrite_a_users_file(tmp_path, capsys):
     (tmp_path / "new.gtc.json").write_text("{}")
     assert main(["identify", str(tmp_path / "train"), "-o", str(tmp_path / "new.urdf")]) == 2
     assert "-o (side file):" in capsys.readouterr().err and not (tmp_path / "new.urdf").exists()
+    # a user's figure under --plots is refused before any work, and --plots needs --validate
+    (tmp_path / "mine.png").write_bytes(b"mine")
+    assert main(["identify", str(tmp_path / "train"), "-o", str(tmp_path / "p.urdf"), "--validate", str(tmp_path / "train"),
+                 "--plots", str(tmp_path / "mine.png")]) == 2
+    err = capsys.readouterr().err
+    assert "--plots:" in err and "a file gtc did not write" in err and not (tmp_path / "p.urdf").exists()
+    assert (tmp_path / "mine.png").read_bytes() == b"mine"
+    assert main(["identify", str(tmp_path / "train"), "-o", str(tmp_path / "p.urdf"), "--plots", str(tmp_path / "v.png")]) == 2
+    assert "--plots: expected --validate RUN_DIR too" in capsys.readouterr().err
     # gtc's own identified model is replaced, and still loads
     out = tmp_path / "identified.urdf"
     for _ in range(2):

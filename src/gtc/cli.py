@@ -501,6 +501,16 @@ def _identify(args) -> int:
     from .identification.output import check_writable
 
     check_writable(args.o, "-o")  # before any run is read or any work done
+    if args.plots is not None:
+        from ._results_dir import check_file_writable
+        from .identification.plots import PLOT_KIND
+
+        if not args.validate:
+            raise ValueError(f"--plots: expected --validate RUN_DIR too (the figure is of the held-out run), got --plots "
+                             f"{args.plots!r} alone")
+        if not args.plots.endswith(".png"):
+            raise ValueError(f"--plots: expected a file name ending in .png, got {args.plots!r}")
+        check_file_writable(args.plots, PLOT_KIND, "--plots")
     options = dict(cutoff=args.cutoff, derivatives=args.derivatives)
     runs = [load_run(d, **options) for d in args.run_dirs]
     held_out = load_run(args.validate, **options) if args.validate else None
@@ -533,7 +543,12 @@ def _identify(args) -> int:
     urdf, side = ident.write(args.o)
     print(f"  wrote {urdf} and {side}")
     if held_out is not None:
-        print(validation_text(validate(ident, held_out)))
+        v = validate(ident, held_out)
+        print(validation_text(v))
+        if args.plots is not None:
+            from .identification.plots import plot_validation
+
+            print(f"  wrote {plot_validation(v, args.plots, '--plots')} (measured and predicted torque per joint)")
     return 0
 
 
@@ -792,6 +807,8 @@ def main(argv=None) -> int:
     p.add_argument("-o", metavar="FILE", required=True,
                    help="the identified URDF (e.g. identified.urdf); armature and friction go next to it in <stem>.gtc.json")
     p.add_argument("--validate", metavar="RUN_DIR", help="a held-out run: torque prediction per joint, prior / OLS / consistent")
+    p.add_argument("--plots", metavar="FILE.png",
+                   help="with --validate: a figure of the measured and predicted torque per joint over time (default: none)")
     p.add_argument("--cutoff", type=float, default=20.0, help="low-pass cutoff for q and tau [Hz] (default 20: well above the motion, its tracking transients included)")
     p.add_argument("--derivatives", choices=["filtered", "logged"], default="filtered",
                    help="filtered: qd, qdd from q (default); logged: the logged qd (noise-free simulations)")

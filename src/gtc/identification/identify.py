@@ -32,7 +32,8 @@ class RunError(ValueError):
 @dataclass(frozen=True)
 class Run:
     """Samples of one run for identification: q [rad], qd [rad/s], qdd [rad/s^2] and the
-    joint torque tau [Nm], each (T, nv); dt [s]; source: the folder."""
+    joint torque tau [Nm], each (T, nv); dt [s]; source: the folder; t0 [s]: the run's
+    time of the first kept sample (the filter's edge samples are dropped)."""
 
     q: np.ndarray
     qd: np.ndarray
@@ -41,6 +42,12 @@ class Run:
     dt: float
     source: str
     joint_names: tuple = ()
+    t0: float = 0.0
+
+    @property
+    def t(self) -> np.ndarray:
+        """The samples' times in the run [s], (T,)."""
+        return self.t0 + self.dt * np.arange(self.q.shape[0])
 
 
 def samples_from_result(result, *, derivatives: str = "filtered", cutoff: float = 20.0, source: str = "result",
@@ -67,6 +74,7 @@ def samples_from_result(result, *, derivatives: str = "filtered", cutoff: float 
         q, qd = np.asarray(result.q, dtype=np.float64), np.asarray(result.qd, dtype=np.float64)
         qdd = np.diff(qd, axis=0) / dt
         q, qd, tau = q[:-1], qd[:-1], tau[:-1]
+        t0 = float(t[0])
     else:
         e = edge(dt, cutoff)
         if T <= 2 * e + min_samples:
@@ -75,12 +83,13 @@ def samples_from_result(result, *, derivatives: str = "filtered", cutoff: float 
         q, qd, qdd = differentiate(result.q_meas, dt, cutoff)
         tau = filter_signal(tau, dt, cutoff, name="tau_applied")
         q, qd, qdd, tau = (x[e:T - e] for x in (q, qd, qdd, tau))
+        t0 = float(t[e])
     if q.shape[0] < min_samples:
         raise RunError(f"{source}: too short for identification: {q.shape[0]} samples (expected at least {min_samples})")
     for name, x in (("q", q), ("qd", qd), ("qdd", qdd), ("tau_applied", tau)):
         if not np.all(np.isfinite(x)):
             raise RunError(f"{source}: {name} has non-finite values")
-    return Run(q, qd, qdd, tau, dt, source, tuple(result.joint_names))
+    return Run(q, qd, qdd, tau, dt, source, tuple(result.joint_names), t0)
 
 
 def load_run(directory, **options) -> Run:
@@ -216,16 +225,26 @@ def identify(runs: Sequence[Run], prior: Robot, *, coulomb_velocity: float = 0.0
                           tuple(r.source for r in runs))
 
 
+ESTIMATES = ("prior", "ols", "consistent")
+
+
 def validate(ident: Identification, run: Run) -> dict:
     """Torque prediction on a held-out run, per joint: RMS [Nm] of (predicted - measured)
     and the relative error RMS(error) / RMS(measured), for the prior, OLS and the
-    consistent estimate."""
+    consistent estimate (ESTIMATES).
+
+    The series behind these numbers are in it too (numpy arrays, what
+    plot_validation draws): "t" (T,) [s] (run time), "measured" (T, nv) [Nm] (the
+    run's tau) and "predicted" {estimate: (T, nv) [Nm]}."""
     meas = run.tau
     scale = np.sqrt(np.mean(meas ** 2, axis=0))
-    out = {"joint_names": list(ident.robot.joint_names), "source": run.source, "measured_rms": scale.tolist()}
-    for name, th in (("prior", ident.theta_prior), ("ols", ident.theta_ols), ("consistent", ident.theta)):
-        err = ident.predict(run, th) - meas
+    out = {"joint_names": list(ident.robot.joint_names), "source": run.source, "measured_rms": scale.tolist(),
+           "t": run.t, "measured": meas, "predicted": {}}
+    for name, th in zip(ESTIMATES, (ident.theta_prior, ident.theta_ols, ident.theta)):
+        pred = ident.predict(run, th)
+        err = pred - meas
         rms = np.sqrt(np.mean(err ** 2, axis=0))
+        out["predicted"][name] = pred
         out[name] = {"rms": rms.tolist(), "relative": (rms / np.where(scale > 0, scale, np.nan)).tolist(),
                      "rms_all": float(np.sqrt(np.mean(err ** 2)))}
     return out
@@ -233,9 +252,9 @@ def validate(ident: Identification, run: Run) -> dict:
 
 def validation_text(v: dict) -> str:
     lines = [f"torque prediction on {v['source']} (RMS [Nm], relative to the measured RMS)",
-             f"  {'joint':<16}{'measured':>10}" + "".join(f"{k:>22}" for k in ("prior", "ols", "consistent"))]
+             f"  {'joint':<16}{'measured':>10}" + "".join(f"{k:>22}" for k in ESTIMATES)]
     for j, name in enumerate(v["joint_names"]):
-        cells = "".join(f"{v[k]['rms'][j]:>12.4g} ({100 * v[k]['relative'][j]:5.1f}%)" for k in ("prior", "ols", "consistent"))
+        cells = "".join(f"{v[k]['rms'][j]:>12.4g} ({100 * v[k]['relative'][j]:5.1f}%)" for k in ESTIMATES)
         lines.append(f"  {name:<16}{v['measured_rms'][j]:>10.4g}{cells}")
-    lines.append(f"  {'all':<16}{'':>10}" + "".join(f"{v[k]['rms_all']:>22.4g}" for k in ("prior", "ols", "consistent")))
+    lines.append(f"  {'all':<16}{'':>10}" + "".join(f"{v[k]['rms_all']:>22.4g}" for k in ESTIMATES))
     return "\n".join(lines)
