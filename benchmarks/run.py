@@ -62,6 +62,7 @@ FOREIGN = [
     ("benchmarks/python_overhead.py", "Python overhead"),
     ("benchmarks/elastic.py", "Elastic plant"),
     ("benchmarks/fr3_loop.py", "FR3 loop (gtc.hardware)"),
+    ("benchmarks/identify.py", "Identification (regressor stacking)"),
 ]
 PANDA_LOCK = ("panda_finger_joint1", "panda_finger_joint2")
 # armature [kg m^2]: uniform, so that semi-implicit Euler at 1 kHz is stable with the

@@ -63,6 +63,52 @@ def test_stacked_regressor_matches_pinocchio(arm):
         assert np.abs(Y[t * n:(t + 1) * n] - Yp).max() <= 1e-12 * scale
 
 
+def test_stacked_regressor_fills_out_in_place_or_refuses_it_naming_it():
+    robot = gtc.Robot.fr3()
+    q, qd, qdd = _samples(robot, 30, seed=4)
+    Y = stacked_regressor(robot, q, qd, qdd)
+    out = np.full_like(Y, np.nan)
+    assert stacked_regressor(robot, q, qd, qdd, out=out) is out
+    np.testing.assert_array_equal(out, Y)
+    small = np.empty((30 * 7, 70))
+    assert stacked_regressor(robot, q, qd, qdd, armature=False, friction=False, out=small) is small
+    np.testing.assert_array_equal(small, Y[:, :70])
+    with pytest.raises(ValueError, match=r"out: expected shape \(210, 91\), got \(210, 70\)"):
+        stacked_regressor(robot, q, qd, qdd, out=small)
+    with pytest.raises(TypeError, match=r"out: expected a writable C-contiguous float64 array of shape \(210, 91\), "
+                                        r"got an array of dtype float32"):
+        stacked_regressor(robot, q, qd, qdd, out=out.astype(np.float32))
+    read_only = out.copy()
+    read_only.flags.writeable = False
+    for bad in (read_only, np.asfortranarray(out), out.reshape(-1)):
+        with pytest.raises(TypeError, match=r"out: expected a writable C-contiguous float64 array"):
+            stacked_regressor(robot, q, qd, qdd, out=bad)
+    with pytest.raises(TypeError, match=r"out: .* got an object of type list"):
+        stacked_regressor(robot, q, qd, qdd, out=[])
+
+
+def test_the_identification_benchmark_reads_through_run_py():
+    """make bench runs benchmarks/identify.py as a FOREIGN program: its pair lines become
+    rows (the stacking against pinocchio's regressor with the issue's 1.5x target; the
+    stacking with a fresh output)."""
+    import sys
+    from pathlib import Path
+
+    pytest.importorskip("pinocchio")
+    sys.path.insert(0, str(Path(__file__).parent.parent / "benchmarks"))
+    try:
+        import run
+    finally:
+        sys.path.pop(0)
+    assert ("benchmarks/identify.py", "Identification (regressor stacking)") in run.FOREIGN
+    rows, note = run.foreign_rows("benchmarks/identify.py", "Identification (regressor stacking)", quick=True)
+    assert note == "" and len(rows) == 2
+    stack, fresh = rows
+    assert stack["robot"] == "fr3" and stack["rounds"] == 6 and stack["pair"]["target"] == ["<=", 1.5]
+    assert "from Python" in stack["pair"]["b"] and stack["a"]["median"] > 0 and stack["b"]["median"] > 0
+    assert stack["side_check"] == "" and fresh["pair"]["target"] is None
+
+
 def test_stacked_regressor_refuses_bad_input_naming_it():
     robot = gtc.Robot.lwr4plus("cad")
     q, qd, qdd = _samples(robot, 5)

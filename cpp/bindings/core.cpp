@@ -513,10 +513,12 @@ NB_MODULE(_core, m) {
   // regressor; one workspace of its own, the loop without the GIL
   using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   using RowIn = Eigen::Ref<const RowMatrix>;
+  // out=: the caller's writable C-contiguous float64 (T nv, p) array, filled in
+  // place (TypeError naming out, as OutArg; ValueError for a wrong shape), or a new one
   m.def(
       "stacked_regressor",
       [columns](const gtc::Robot& r, const RowIn& q, const RowIn& qd, const RowIn& qdd, bool armature,
-                bool friction, double coulomb_velocity) {
+                bool friction, double coulomb_velocity, nb::handle out) -> nb::object {
         const Eigen::Index n = r.nv(), T = q.rows();
         const std::pair<const char*, const RowIn*> args[] = {{"q", &q}, {"qd", &qd}, {"qdd", &qdd}};
         for (const auto& [name, x] : args)
@@ -528,12 +530,42 @@ NB_MODULE(_core, m) {
           throw std::invalid_argument("coulomb_velocity: expected a finite value > 0 [rad/s], got " +
                                       std::to_string(coulomb_velocity));
         const gtc::RegressorColumns c = columns(armature, friction, coulomb_velocity);
-        RowMatrix Y(T * n, c.count(r));
+        const Eigen::Index p = c.count(r);
+        const std::string shape = "(" + std::to_string(T * n) + ", " + std::to_string(p) + ")";
+        nb::object array;
+        if (out.is_none()) {
+          static nb::handle empty = numpyFunction("empty");
+          array = empty(nb::make_tuple(T * n, p));
+        } else {
+          array = nb::borrow(out);
+        }
+        Buffer buffer;
+        bool ok = buffer.get(array, true);
+        if (ok) {
+          const Py_buffer& b = buffer.view();
+          const char* f = b.format ? b.format : "B";
+          if (*f == '=' || *f == '<' || *f == '@') ++f;
+          ok = b.itemsize == 8 && f[0] == 'd' && f[1] == '\0' && b.ndim == 2;
+          if (ok && (b.shape[0] != T * n || b.shape[1] != p))
+            throw std::invalid_argument("out: expected shape " + shape + ", got (" + std::to_string(b.shape[0]) +
+                                        ", " + std::to_string(b.shape[1]) + ")");
+        }
+        if (!ok) {
+          std::string got = "an object of type " + std::string(nb::type_name(out.type()).c_str());
+          if (nb::hasattr(out, "dtype") && nb::hasattr(out, "shape")) {
+            const nb::object dtype = out.attr("dtype"), dims = out.attr("shape");
+            got = "an array of dtype " + std::string(nb::str(nb::handle(dtype)).c_str()) + " and shape " +
+                  std::string(nb::repr(dims).c_str()) + " (read-only, not C-contiguous or of another dtype)";
+          }
+          throw nb::type_error(("out: expected a writable C-contiguous float64 array of shape " + shape + ", got " + got)
+                                   .c_str());
+        }
+        Eigen::Map<RowMatrix> Y(buffer.data(), T * n, p);
         Eigen::Index bad = -1;
         {
           nb::gil_scoped_release release;
           gtc::RegressorWorkspace ws(r);
-          Matrix Yt(n, c.count(r));
+          Matrix Yt(n, p);
           Vector qt(n), qdt(n), qddt(n);
           for (Eigen::Index t = 0; t < T; ++t) {
             qt = q.row(t).transpose();
@@ -549,10 +581,11 @@ NB_MODULE(_core, m) {
         if (bad >= 0)
           throw std::invalid_argument("q, qd, qdd: expected finite values, got a non-finite one at sample " +
                                       std::to_string(bad));
-        return Y;
+        return array;
       },
-      "robot"_a, "q"_a, "qd"_a, "qdd"_a, "armature"_a, "friction"_a, "coulomb_velocity"_a,
-      "the stacked regressor (T nv, p) of samples q, qd, qdd (T, nv): Y_t theta = M qdd + C qd + g [+ extras]");
+      "robot"_a, "q"_a, "qd"_a, "qdd"_a, "armature"_a, "friction"_a, "coulomb_velocity"_a, "out"_a = nb::none(),
+      "the stacked regressor (T nv, p) of samples q, qd, qdd (T, nv): Y_t theta = M qdd + C qd + g [+ extras]; "
+      "out: a writable C-contiguous float64 (T nv, p) array filled in place");
   m.def("nearest_physical", &gtc::nearestPhysical, "pi"_a, "min_eigenvalue"_a,
         "max_radius"_a = gtc::kMaxRadiusOfGyration,
         "pi (10 N,) with every body's second moment about its CoM raised to >= min_eigenvalue [kg m^2]");

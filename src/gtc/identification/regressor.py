@@ -19,7 +19,7 @@ def _samples(name: str, x, nv: int) -> np.ndarray:
 
 
 def stacked_regressor(robot: Robot, q, qd, qdd, *, armature: bool = True, friction: bool = True,
-                      coulomb_velocity: float = 0.01) -> np.ndarray:
+                      coulomb_velocity: float = 0.01, out=None) -> np.ndarray:
     """The stacked inverse-dynamics regressor of T samples, (T nv, p), C-contiguous:
     rows t nv .. t nv + nv - 1 are Robot.passivity_regressor(q_t, qd_t, qd_t, qdd_t), so
 
@@ -28,9 +28,13 @@ def stacked_regressor(robot: Robot, q, qd, qdd, *, armature: bool = True, fricti
     with theta in the order of gtc.control.adaptive.parameter_names (10 per body, then
     armature (nv) [kg m^2] with armature=True, then viscous (nv) [Nm s/rad] and Coulomb (nv)
     [Nm] with friction=True, the Coulomb column tanh(qd_j / coulomb_velocity) [rad/s]).
-    q [rad], qd [rad/s], qdd [rad/s^2]: (T, nv) each. One C++ call, without the GIL."""
+    q [rad], qd [rad/s], qdd [rad/s^2]: (T, nv) each. One C++ call, without the GIL.
+
+    out: a writable C-contiguous float64 array of shape (T nv, p), filled in place and
+    returned (TypeError naming out for another kind of array, ValueError for another
+    shape; a non-finite sample leaves it partly filled); None: a new array."""
     n = robot.nv
     q, qd, qdd = (_samples(k, x, n) for k, x in (("q", q), ("qd", qd), ("qdd", qdd)))
     if not (q.shape[0] == qd.shape[0] == qdd.shape[0]):
         raise ValueError(f"q, qd, qdd: expected the same number of samples, got {q.shape[0]}, {qd.shape[0]}, {qdd.shape[0]}")
-    return _core.stacked_regressor(robot._core, q, qd, qdd, bool(armature), bool(friction), float(coulomb_velocity))
+    return _core.stacked_regressor(robot._core, q, qd, qdd, bool(armature), bool(friction), float(coulomb_velocity), out)
