@@ -291,6 +291,16 @@ Status AdaptiveController::parameterRate(const VectorIn& q, const VectorIn& qd,
   return out.allFinite() ? Status::kOk : Status::kNonFiniteResult;
 }
 
+void AdaptiveController::gradientTerm() noexcept {
+  const std::vector<int>& adapted = *options_.adapted;
+  const int pa = static_cast<int>(adapted.size());
+  for (int k = 0; k < pa; ++k) ya_[k] = adapt_now_ ? Yt_s_[adapted[k]] : 0.0;
+  if (gamma_diagonal_)
+    ra_ = -options_.Gamma.diagonal().cwiseProduct(ya_);
+  else
+    ra_.noalias() = -options_.Gamma * ya_;
+}
+
 void AdaptiveController::rate(VectorOut out) noexcept {
   const std::vector<int>& adapted = *options_.adapted;
   const double sigma = options_.sigma;
@@ -298,11 +308,7 @@ void AdaptiveController::rate(VectorOut out) noexcept {
   if (options_.law == AdaptationLaw::kGradient) {
     // d/dt theta_hat = -Gamma Y^T s - sigma (theta_hat - theta0)
     const int pa = static_cast<int>(adapted.size());
-    for (int k = 0; k < pa; ++k) ya_[k] = adapt_now_ ? Yt_s_[adapted[k]] : 0.0;
-    if (gamma_diagonal_)
-      ra_ = -options_.Gamma.diagonal().cwiseProduct(ya_);
-    else
-      ra_.noalias() = -options_.Gamma * ya_;
+    gradientTerm();
     for (int k = 0; k < pa; ++k)
       out[adapted[k]] = ra_[k] - sigma * (theta_[adapted[k]] - theta0_[adapted[k]]);
     return;
@@ -334,11 +340,7 @@ void AdaptiveController::step() noexcept {
     ++adaptation_steps_;
     const double phi = sigma > 0.0 ? -std::expm1(-sigma * dt) / sigma : dt;
     const int pa = static_cast<int>(adapted.size());
-    for (int k = 0; k < pa; ++k) ya_[k] = adapt_now_ ? Yt_s_[adapted[k]] : 0.0;
-    if (gamma_diagonal_)
-      ra_ = -options_.Gamma.diagonal().cwiseProduct(ya_);
-    else
-      ra_.noalias() = -options_.Gamma * ya_;
+    gradientTerm();
     const bool bounded = options_.lower.size() != 0;
     for (int k = 0; k < pa; ++k) {
       double& v = theta_[adapted[k]];

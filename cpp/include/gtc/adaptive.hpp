@@ -144,6 +144,7 @@ class AdaptiveController : public JointController {
   Status errors(const VectorIn& q, const VectorIn& qd, const VectorIn& q_des,
                 const VectorIn& qd_des, const VectorIn& qdd_des) noexcept;
   void rate(VectorOut out) noexcept;  // from Yt_s_ and theta_
+  void gradientTerm() noexcept;       // ra_ = -Gamma (Y^T s) of the adapted parameters (gradient law)
   void step() noexcept;               // theta_ += one step over dt
 
   const Robot& robot_;

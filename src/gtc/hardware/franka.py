@@ -55,12 +55,13 @@ import socket
 import threading
 import time
 import warnings
+from pathlib import Path
 from typing import Callable, Optional
 
 import numpy as np
 
 from ..control.adaptive import AdaptiveGTC
-from ..control.joint import GTC
+from ..control.joint import GTC, InertiaScaled
 from ..control.task import TaskGTC
 from ..control.trajectory import check_limits
 from ..simulation.disturbances import FramePush, joint_torque_table
@@ -110,8 +111,8 @@ def is_loopback(host: str) -> bool:
 def realtime_capabilities() -> list:
     """What this machine lacks for libfranka's kEnforce (empty: nothing found missing)."""
     lacks = []
-    rt = "PREEMPT_RT" in os.uname().version or (os.path.exists("/sys/kernel/realtime")
-                                                and open("/sys/kernel/realtime").read().strip() == "1")
+    flag = Path("/sys/kernel/realtime")
+    rt = "PREEMPT_RT" in os.uname().version or (flag.exists() and flag.read_text().strip() == "1")
     if not rt:
         lacks.append("a real-time kernel (PREEMPT_RT; `uname -v` shows no PREEMPT_RT)")
     try:
@@ -228,8 +229,8 @@ def model_check_text(report: dict) -> str:
 
 def _damping(controller, n: int) -> np.ndarray:
     """The ramp-down's damping: the controller's diagonal H (or D), else RAMP_DAMPING."""
-    H = getattr(controller, "H", None)
-    if H is not None and not isinstance(H, (str,)) and np.ndim(H) in (0, 1, 2) and not hasattr(H, "alpha"):
+    H = getattr(controller, "H", None)  # as the controller validated it: a diagonal, a matrix or H = alpha M
+    if H is not None and not isinstance(H, InertiaScaled):
         h = np.asarray(H, dtype=float)
         h = np.diag(h) if h.ndim == 2 else np.broadcast_to(h, (n,))
         if np.all(np.isfinite(h)) and np.all(h > 0):
@@ -551,19 +552,15 @@ def _robot_result(sc, L, rows, failure, finished, flt, report, spec, ip, realtim
     """The track phase as a Result like gtc simulate's; every phase in hardware_log."""
     L = {k: v[:rows] for k, v in L.items()}
     track = L["phase"] == 1
-    if not track.any():
-        first = rows
-    else:
-        first = int(np.flatnonzero(track)[0])
-    t0_tick = L["tick"][first] if rows > first else 0.0
     tr = {k: v[track] for k, v in L.items()}
-    n = sc.robot.nv
-    t = (tr["tick"] - t0_tick) * DT
-    if failure == "" and tr["tick"].size + lost < T:
+    t = (tr["tick"] - tr["tick"][0]) * DT if track.any() else np.zeros(0)  # the robot's clock from the start
+    if not failure and tr["tick"].size + lost < T:
         failure = f"the track phase logged {tr['tick'].size} of {T} ticks"
-    msg = failure if failure == "" else f"{failure} (t = {t[-1] if t.size else 0.0:.3f} s of the trajectory)"
-    if failure and finished:
-        msg += "; finished cleanly with the ramp-down"
+    msg = ""
+    if failure:
+        msg = f"{failure} (t = {t[-1] if t.size else 0.0:.3f} s of the trajectory)"
+        if finished:
+            msg += "; finished cleanly with the ramp-down"
     loop = L["loop_time"][1:] if rows > 1 else L["loop_time"]
     hardware = {
         "robot_ip": ip, "realtime": realtime, "client": f"pylibfranka {getattr(plf, '__version__', '?')}",

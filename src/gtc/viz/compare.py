@@ -83,7 +83,7 @@ def _figure(results: dict):
     ax[1].set_xticks(x, list(next(iter(results.values())).joint_names))
     ax[1].set_ylabel("RMS q_err [mrad]")
     ax[1].legend(fontsize="small")
-    j = 1  # the joint that carries the most load on an arm held up against gravity
+    j = int(np.argmax(_rms(next(iter(results.values())).tau_applied)))  # the first run's most loaded joint
     for label, r in results.items():
         ax[2].plot(r.t, r.tau_applied[:, j], label=f"{label}")
     ax[2].set_ylabel(f"tau applied, {next(iter(results.values())).joint_names[j]} [Nm]")
