@@ -82,8 +82,10 @@ def test_every_law_falls():
     second[2] = [3.1, 3.2]  # k = 10 not below k = 0 for the second law
     assert not rules.every_law_falls(K, [FALLING, second])
     touching = FALLING.copy()
-    touching[3, 1] = 2.0  # k = 100 touches k = 10's lowest seed
+    touching[3, 1] = 2.1  # on seed 2 k = 100 equals k = 10 (seed by seed: rules.paired_above)
     assert not rules.every_law_falls(K, [touching, FALLING])
+    touching[3, 1] = 2.1 - 1e-9
+    assert rules.every_law_falls(K, [touching, FALLING])
     # the order of k does not matter
     assert rules.every_law_falls(K[::-1], [FALLING[::-1]])
 

@@ -122,12 +122,118 @@ def test_quick_run_gives_the_full_runs_verdicts(quick_report):
     assert {v.key: v.status for v in quick_report["elastic_verdicts"]} == EXPECTED_ELASTIC
     saved_elastic = json.loads((quick_report["out"] / "verdicts_elastic.json").read_text())
     assert {v["key"]: v["status"] for v in saved_elastic} == EXPECTED_ELASTIC
-    for v in saved:  # every verdict says how it was decided
+    for v in saved:  # every verdict says how it was decided, and what kind it is
         assert v["rule"] and v["measured"]
-        assert v["paper_claim"] is (v["key"] not in {"exp1.zero_stiffness_exact_model", "exp1.delay", "exp2.superposition",
-                                                     "exp3.observer", "exp3.sag", "task.tracks", "task.stiffer",
-                                                     "stability.paper_gains"}
+        assert v["paper_claim"] is (v["key"] not in {"exp1.zero_stiffness.gravity_sweep", "exp1.delay", "exp2.superposition",
+                                                     "exp3.observer", "task.tracks", "task.stiffer",
+                                                     "stability.paper_gains", "stability.inertia_or_elasticity"}
                                   and not v["key"].startswith("adapt."))
+    kinds = {v["key"]: v["kind"] for v in saved}
+    assert {k for k, x in kinds.items() if x == "identity"} == {"exp3.stiffness.model", "theory.decay", "theory.gamma",
+                                                                 "task.tracks"}
+    assert {v["key"]: v["kind"] for v in saved_elastic}["theory.decay"] == "finding"  # its premise fails there
+
+
+@pytest.fixture(scope="module")
+def full_report(tmp_path_factory):
+    """The full run (three seeds, six trajectory periods, every sweep point), as `gtc reproduce`."""
+    out = tmp_path_factory.mktemp("full") / "report"
+    return reproduce(out, quick=False, progress=None)
+
+
+def test_the_full_run_gives_the_expected_verdicts(full_report):
+    """The statuses the site's table states are the full run's, not only the quick run's."""
+    assert {v.key: v.status for v in full_report["verdicts"]} == EXPECTED
+    assert {v.key: v.status for v in full_report["elastic_verdicts"]} == EXPECTED_ELASTIC
+    setup = full_report["data"]["rigid"]["e1"]
+    assert len(setup.seeds) == 3 and setup.per_period_q.shape[2] == 5  # six periods, the first left out
+
+
+def _my_drift(x) -> bool:
+    """An independent reading of the drift rule on (seeds, periods): every seed rises every
+    period, and the mean's last increase is at least half its first."""
+    x = np.asarray(x, float)
+    if x.shape[1] < 2 or not all(x[s, p + 1] > x[s, p] for s in range(x.shape[0]) for p in range(x.shape[1] - 1)):
+        return False
+    m = x.mean(axis=0)
+    return (m[-1] - m[-2]) >= 0.5 * (m[1] - m[0])
+
+
+def test_the_printed_numbers_are_the_raw_results(quick_report):
+    """The counts and ranges a verdict prints, recomputed here from the measurements behind it."""
+    from gtc.paper.adaptation import LABELS
+
+    rigid, elastic = quick_report["data"]["rigid"], quick_report["data"]["elastic"]
+    by = {v.key: v for v in quick_report["verdicts"]}
+    by_el = {v.key: v for v in quick_report["elastic_verdicts"]}
+    # exp1.stable: the finished count over the certified k
+    for b, e1 in ((by, rigid["e1"]), (by_el, elastic["e1"])):
+        cert = [j for j, k in enumerate(e1.k_values) if k > -e1.Omega]
+        n = sum(bool(e1.finished[j, s]) for j in cert for s in range(len(e1.seeds)))
+        assert b["exp1.stable"].measured.startswith(f"{n} of {len(cert) * len(e1.seeds)} runs finished")
+        # the gravity-error sweep: each scale's status from the per-period arrays
+        sweep = b["exp1.zero_stiffness.gravity_sweep"].measured
+        for c, x, f in zip(e1.gravity_scales, e1.gravity_per_period_q, e1.gravity_finished):
+            word = "drifts" if (_my_drift(x) or not all(f)) else "bounded"
+            assert f"scale {c:g}: {word}" in sweep
+    # adapt.sweep_stable: finished per law over the certified k, and at zero stiffness
+    ad = rigid["ad"]
+    k = np.asarray(ad.k_values, float)
+    text = by["adapt.sweep_stable"].measured
+    for i, label in enumerate(LABELS[1:]):
+        f = np.asarray(ad.sweep_finished[i])
+        assert f"{label}: {int(f[k > -ad.Omega].sum())}/{f[k > -ad.Omega].size} finished" in text
+        assert f"{label}: {int(f[k <= -ad.Omega].sum())}/{f[k <= -ad.Omega].size}" in text
+    # velocity.claim: the negative-K / SLC ratio range of the true velocity error
+    vs = elastic["vs"]
+    kv = list(vs.k_values)
+    mean = np.asarray(vs.rms_qd, float).mean(axis=2)
+    ratios = [mean[i, j] / mean[i, kv.index(0.0)] for i in range(mean.shape[0]) for j, kk in enumerate(kv) if kk < 0]
+    assert f"{min(ratios):.3f}-{max(ratios):.3f}" in by_el["velocity.claim"].measured
+    # exp2.deflection: the measured deflection less the twin's offset, over the prediction
+    e2 = rigid["e2"]
+    for i in range(2):
+        r = (e2.measured[i] - e2.offset[i]) / e2.predicted[i, 1]
+        lo, hi = f"{r.min():.4f}", f"{r.max():.4f}"
+        assert f"ratio {lo if lo == hi else lo + '-' + hi}" in by["exp2.deflection"].measured
+    # Exp. 3's zero-stiffness sag on the CAD plant, every seed
+    e3 = rigid["e3"]
+    lo, hi = f"{np.min(e3.sag):.2f}", f"{np.max(e3.sag):.2f}"
+    assert f"sags {lo if lo == hi else lo + '-' + hi} rad" in by["exp3.zero_stiffness.cad_gravity"].measured
+
+
+def test_every_seed_draws_its_own_plant_within_the_documented_ranges():
+    from gtc.models import lwr4plus_elastic as lp
+    from gtc.paper.elastic import elastic_setup
+
+    setup = ex.paper_setup(quick=True)
+    a, b = setup.for_seed(1), setup.for_seed(2)
+    assert a.drawn != b.drawn and setup.for_seed(1).drawn == a.drawn  # per seed, reproducible
+    for s in (a, b):
+        for name, (lo, hi) in ex.DRAW_RANGES.items():
+            assert all(lo <= f <= hi for f in s.drawn[name])
+        assert ex.CAD_MISMATCH_RANGE[0] <= s.drawn["cad_mismatch"] <= ex.CAD_MISMATCH_RANGE[1]
+    np.testing.assert_allclose(a.plant_robot.armature, np.array(ex.ARMATURE) * a.drawn["armature"])
+    np.testing.assert_allclose(a.friction.viscous, np.array(ex.VISCOUS) * a.drawn["viscous"])
+    # the plant's gravity error is the drawn fraction of the CAD set's
+    q = setup.exp3_q
+    g_model, g_cad = setup.controller_robot.gravity(q), ex.Robot.lwr4plus("cad").gravity(q)
+    np.testing.assert_allclose(a.plant_robot.gravity(q), g_model + a.drawn["cad_mismatch"] * (g_cad - g_model), atol=1e-9)
+    # the elastic plant draws K_J and B_theta over gtc.models.lwr4plus_elastic's ranges
+    el = elastic_setup(quick=True).for_seed(1)
+    p = el.elastic.arrays(7)
+    for name in ex.ELASTIC_DRAWN:
+        par = lp._BY_NAME[name]
+        assert (np.asarray(par.low) <= p[name]).all() and (p[name] <= np.asarray(par.high)).all()
+    # and the torque loop's damping is redesigned for them (damping ratio 0.7 of the locked-link loop)
+    zeta = (p["torque_damping"] + p["damping"]) / (2 * np.sqrt(p["stiffness"] * p["shaped_inertia"]))
+    np.testing.assert_allclose(zeta, lp.TORQUE_LOOP_DAMPING_RATIO)
+    with pytest.raises(ValueError, match="for_seed: expected the nominal setup"):
+        a.for_seed(3)
+    # a setup without draws varies the noise only
+    import dataclasses
+    nominal = dataclasses.replace(setup, plant_draws=False)
+    assert nominal.for_seed(1) is nominal
 
 
 def test_verdict_text_comes_from_the_setup_and_the_data(quick_report):
@@ -136,12 +242,9 @@ def test_verdict_text_comes_from_the_setup_and_the_data(quick_report):
     assert f"gain {setup.observer_gain:g} 1/s" in by_key["exp3.observer"].claim
     g_id, g_cad = setup.controller_robot.gravity(setup.exp3_q), setup.plant_robot.gravity(setup.exp3_q)
     mismatch = np.linalg.norm(g_cad - g_id) / np.linalg.norm(g_id)
-    assert f"{100 * mismatch:.1f} %" in by_key["exp3.sag"].measured
-    # the adaptation section measures the same sag and names the same mismatch
+    assert f"{100 * mismatch:.1f} % at the start" in by_key["exp3.zero_stiffness.cad_gravity"].note
+    # the adaptation section (nominal plant) names the same mismatch
     assert f"{100 * mismatch:.1f} %" in by_key["adapt.sag"].measured
-    sag3 = float(by_key["exp3.sag"].measured.split("sags ")[1].split(" rad")[0])  # 2 decimals
-    sag = float(by_key["adapt.sag"].measured.split("at the end ")[1].split(" rad")[0].split("-")[0])
-    assert abs(sag - sag3) <= 0.005
 
 
 def test_reproduce_command_and_bad_parts(tmp_path):
@@ -165,7 +268,7 @@ def test_site_verdict_table_agrees_with_the_expected_verdicts():
     from pathlib import Path
 
     text = (Path(__file__).resolve().parents[1] / "docs" / "tutorials" / "reproduce.rst").read_text()
-    block = text[text.index(".. verdicts:"):]
+    block = text[text.index(".. verdicts:begin"):text.index(".. verdicts:end")]
     table = []  # the list-table's rows, each a list of its cells
     for line in block[block.index(".. list-table::"):].splitlines()[1:]:
         s = line.strip()
@@ -184,3 +287,30 @@ def test_site_verdict_table_agrees_with_the_expected_verdicts():
                 rows[plant][key] = status
     assert rows["rigid"] == EXPECTED
     assert rows["elastic"] == EXPECTED_ELASTIC
+
+
+def test_the_site_table_is_written_from_the_full_run(full_report, tmp_path):
+    """docs/tutorials/reproduce.rst's verdict block is what write_verdict_table makes of the full
+    run (`python -m gtc.paper.report --table RUN` regenerates it), claims and statuses alike."""
+    from pathlib import Path
+
+    from gtc.paper.report import load_columns, verdict_table_rst, write_verdict_table
+
+    doc = Path(__file__).resolve().parents[1] / "docs" / "tutorials" / "reproduce.rst"
+    assert verdict_table_rst(full_report["columns"]) in doc.read_text()
+    # the writer round-trips through the run's JSON files and touches nothing else of the page
+    copy = tmp_path / "page.rst"
+    copy.write_text("intro\n\n.. verdicts:begin (x)\n\nold\n\n.. verdicts:end\n\nafter\n")
+    assert write_verdict_table(copy, load_columns(full_report["out"]))
+    text = copy.read_text()
+    assert text.startswith("intro\n\n.. verdicts:begin (x)\n") and text.endswith(".. verdicts:end\n\nafter\n")
+    assert "old" not in text and verdict_table_rst(full_report["columns"]) in text
+    assert not write_verdict_table(copy, load_columns(full_report["out"]))  # unchanged the second time
+    with pytest.raises(ValueError, match="doc: expected a file with '.. verdicts:begin'"):
+        write_verdict_table(_plain(tmp_path), full_report["columns"])
+
+
+def _plain(tmp_path):
+    p = tmp_path / "plain.rst"
+    p.write_text("no block here\n")
+    return p

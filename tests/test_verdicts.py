@@ -37,16 +37,23 @@ def test_common_value_of_intervals():
 
 
 def test_grows_every_period_and_its_false_alarm_rate():
-    up = np.array([[1.0, 2.0, 3.0], [1.1, 2.1, 3.1]])
+    # seed by seed: each seed's own periods rise (the seeds draw different plants, so their levels differ)
+    up = np.array([[1.0, 2.0, 3.0], [10.1, 10.2, 10.3]])
     assert v.grows_every_period(up)
     flat_step = up.copy()
-    flat_step[0, 2] = 2.1  # the last period touches the one before: not above
+    flat_step[1, 2] = 10.2  # one seed's last period equals the one before: not a rise
     assert not v.grows_every_period(flat_step)
+    flat_step[1, 2] = 10.2 + EPS
+    assert v.grows_every_period(flat_step)
     assert not v.grows_every_period([[1.0]])  # one period: nothing to compare
     assert v.grows_every_period([[1.0, 2.0], [1.1, 2.1]])  # two periods: one step
     assert not v.grows_every_period([[1.0], [2.0]])  # one period, two seeds
-    assert v.false_alarm_rate(3, 5) == pytest.approx(20.0 ** -4)
-    assert v.false_alarm_rate(2, 4) == pytest.approx(6.0 ** -3)
+    assert v.false_alarm_rate(3, 5) == pytest.approx(120.0 ** -3)
+    assert v.false_alarm_rate(2, 4) == pytest.approx(24.0 ** -2)
+    # a stationary signal passes at about that rate (exchangeable periods within each seed)
+    rng = np.random.default_rng(3)
+    hits = sum(v.grows_every_period(rng.standard_normal((2, 3))) for _ in range(20000))
+    assert abs(hits / 20000 - v.false_alarm_rate(2, 3)) < 0.006
 
 
 def test_drifts_needs_growth_that_does_not_slow_down():
@@ -75,12 +82,15 @@ def test_drifts_needs_growth_that_does_not_slow_down():
 K = [-30.0, -25.0, 0.0, 10.0, 100.0]
 
 
-def test_position_falls_strictly_beyond_the_spread():
-    rq = np.array([[0.5, 0.6], [0.03, 0.031], [0.005, 0.0051], [0.004, 0.0041], [0.001, 0.0011]])
+def test_position_falls_seed_by_seed():
+    # seed 2 is another plant: its errors are all larger, yet on each plant the error falls with k
+    rq = np.array([[0.5, 0.6], [0.03, 0.31], [0.005, 0.051], [0.004, 0.041], [0.001, 0.011]])
     assert status(v.exp1_position_falls(K, rq)) == "holds"
     touching = rq.copy()
-    touching[3, 1] = rq[2, 0]  # the k = 10 interval reaches the k = 0 one
+    touching[3, 1] = rq[2, 1]  # on seed 2's plant k = 10 gives the error of k = 0
     assert status(v.exp1_position_falls(K, touching)) == "does not hold"
+    touching[3, 1] = rq[2, 1] - EPS
+    assert status(v.exp1_position_falls(K, touching)) == "holds"
     # order of k given does not matter
     assert status(v.exp1_position_falls(K[::-1], rq[::-1])) == "holds"
     rising = rq.copy()
@@ -88,41 +98,49 @@ def test_position_falls_strictly_beyond_the_spread():
     assert status(v.exp1_position_falls(K, rising)) == "does not hold"
 
 
-def test_velocity_unchanged_means_a_common_value():
+def test_velocity_unchanged_is_an_equivalence_test_with_a_declared_margin():
     k = [0.0, 10.0, 100.0]
-    free = np.array([0.009, 0.007, 0.003])
+    free = np.full((3, 2), 0.005)
     part = np.full((3, 2), 0.02)
-    share = np.array([[0.028, 0.029], [0.029, 0.030], [0.029, 0.031]])  # all contain 0.029
-    res = v.exp1_velocity_unchanged(k, share, free, part)
-    assert status(res) == "holds"
-    assert "falls 0.33x" in res.measured  # the noise-free trend is reported
-    apart = share.copy()
-    apart[2] = [0.029 + EPS, 0.031]
-    assert status(v.exp1_velocity_unchanged(k, apart, free, part)) == "does not hold"
-    rising = np.array([[0.028, 0.0285], [0.029, 0.030], [0.036, 0.037]])
-    res = v.exp1_velocity_unchanged(k, rising, free, part)
-    assert status(res) == "does not hold" and "rises" in res.measured
+    # the position error falls by e^2 on every seed: the margin is a factor e^(0.1 * 2) = e^0.2
+    rq = np.array([[1.0, 2.0], [0.5, 1.0], [math.exp(-2.0), 2 * math.exp(-2.0)]])
+    margin = math.exp(v.rules.EQUIVALENCE_SHARE * 2.0)
+    inside = np.array([[1.0, 1.0], [1.0, 1.0], [margin * (1 - 1e-9), margin * (1 - 1e-9)]])
+    measured, true = v.exp1_velocity_unchanged(k, rq, inside, inside, free, part)
+    assert (measured.key, true.key) == ("exp1.velocity_unchanged", "exp1.velocity_unchanged.true")
+    assert status(measured) == "holds" and status(true) == "holds"
+    outside = inside.copy()
+    outside[2] = margin * (1 + 1e-9)  # every seed beyond the margin: changed
+    assert status(v.exp1_velocity_unchanged(k, rq, outside, inside, free, part)[0]) == "does not hold"
+    straddle = inside.copy()
+    straddle[2, 1] = margin * (1 + 1e-9)  # one seed either side: inconclusive
+    res = v.exp1_velocity_unchanged(k, rq, inside, straddle, free, part)[1]
+    assert status(res) == "inconclusive" and res.holds is None and res.kind == "claim"
+    # the margin is measured on the position's smallest per-seed change: a seed whose position
+    # barely changes shrinks it
+    rq_flat = rq.copy()
+    rq_flat[2, 1] = 1.9
+    assert status(v.exp1_velocity_unchanged(k, rq_flat, inside, inside, free, part)[0]) == "does not hold"
 
 
-def test_negative_k_rules_compare_with_slc_beyond_the_spread():
+def test_negative_k_rules_compare_with_slc_seed_by_seed():
     k = np.array(K)
-    rq = np.array([[0.5, 0.5], [0.03, 0.031], [0.005, 0.006], [0.004, 0.004], [0.001, 0.001]])
-    rqd = np.array([[0.1, 0.1], [0.02, 0.021], [0.03, 0.031], [0.03, 0.03], [0.03, 0.03]])
+    rq = np.array([[0.5, 0.5], [0.03, 0.31], [0.005, 0.06], [0.004, 0.04], [0.001, 0.01]])
+    rqd = np.array([[0.1, 0.1], [0.02, 0.21], [0.03, 0.31], [0.03, 0.3], [0.03, 0.3]])
     pos, vel = v.exp1_negative_k(k, rq, rqd, Omega=30.0)
     assert (status(pos), status(vel)) == ("holds", "holds")
     assert "-30" not in pos.measured  # the zero-stiffness boundary is judged apart
     rq2, rqd2 = rq.copy(), rqd.copy()
-    rq2[1, 0] = rq[2, 1]  # negative k touches SLC
-    rqd2[1, 1] = rqd[2, 0]
+    rq2[1, 1] = rq[2, 1]  # on seed 2 the negative k equals SLC
+    rqd2[1, 0] = rqd[2, 0]
     pos, vel = v.exp1_negative_k(k, rq2, rqd2, Omega=30.0)
     assert (status(pos), status(vel)) == ("does not hold", "does not hold")
     rq3, rqd3 = rq.copy(), rqd.copy()
-    rq3[1, 0] = rq[2, 1] + EPS
-    rqd3[1, 1] = rqd[2, 0] - EPS
+    rq3[1, 1] = rq[2, 1] + EPS
+    rqd3[1, 0] = rqd[2, 0] - EPS
     pos, vel = v.exp1_negative_k(k, rq3, rqd3, Omega=30.0)
     assert (status(pos), status(vel)) == ("holds", "holds")
     # k in any order; k below -Omega (negative stiffness) is not part of the comparison
-    # (the k = 100 values are planted so that only SLC can be the reference)
     ku = np.array([100.0, 0.0, -25.0, -40.0, 10.0, -0.5])
     rqu = np.array([[0.05, 0.05], [0.005, 0.006], [0.03, 0.031], [0.0001, 0.0001], [0.004, 0.004], [0.007, 0.007]])
     rqdu = np.array([[0.01, 0.01], [0.03, 0.031], [0.02, 0.021], [0.9, 0.9], [0.03, 0.03], [0.025, 0.025]])
@@ -159,58 +177,73 @@ def test_stability_separates_bounded_from_drifting():
     finished = np.ones((len(K), 3), bool)
     pq, pqd = _periods(drift_zero=True)
     out = {x.key: x for x in v.exp1_stability(K, finished, pq, pqd, Omega=30.0, period=5.0)}
-    assert status(out["exp1.stable"]) == "holds"
-    assert status(out["exp1.zero_stiffness_position"]) == "does not hold"
-    assert status(out["exp1.zero_stiffness_velocity"]) == "holds"
+    assert list(out) == ["exp1.stable"] and status(out["exp1.stable"]) == "holds"  # k = -Omega: judged apart
     # a certified parameterization that drifts, or a run that did not finish, breaks the claim
     pq, pqd = _periods(drift_zero=False, drift_cert=True)
-    out = {x.key: x for x in v.exp1_stability(K, finished, pq, pqd, Omega=30.0, period=5.0)}
-    assert status(out["exp1.stable"]) == "does not hold"
-    assert status(out["exp1.zero_stiffness_position"]) == "holds"
+    assert status(v.exp1_stability(K, finished, pq, pqd, Omega=30.0, period=5.0)[0]) == "does not hold"
     pq, pqd = _periods(drift_zero=False)
     stopped = finished.copy()
     stopped[3, 1] = False
-    out = {x.key: x for x in v.exp1_stability(K, stopped, pq, pqd, Omega=30.0, period=5.0)}
-    assert status(out["exp1.stable"]) == "does not hold"
+    assert status(v.exp1_stability(K, stopped, pq, pqd, Omega=30.0, period=5.0)[0]) == "does not hold"
     stopped = finished.copy()
-    stopped[0, 0] = False  # the zero-stiffness run stopped
-    out = {x.key: x for x in v.exp1_stability(K, stopped, pq, pqd, Omega=30.0, period=5.0)}
-    assert status(out["exp1.stable"]) == "holds"
-    assert status(out["exp1.zero_stiffness_position"]) == "does not hold"
-    assert status(out["exp1.zero_stiffness_velocity"]) == "does not hold"
-    pq, pqd = _periods(drift_zero=False)
-    pqd[0] = np.array([[1.0, 2.0, 3.0, 4.0]] * 3) + 0.001 * np.arange(3)[:, None]
-    out = {x.key: x for x in v.exp1_stability(K, finished, pq, pqd, Omega=30.0, period=5.0)}
-    assert status(out["exp1.zero_stiffness_velocity"]) == "does not hold"
-    assert status(out["exp1.zero_stiffness_position"]) == "holds"
+    stopped[0, 0] = False  # the zero-stiffness run stopped: not a certified case
+    assert status(v.exp1_stability(K, stopped, pq, pqd, Omega=30.0, period=5.0)[0]) == "holds"
+
+
+def test_zero_stiffness_one_reading_on_both_plants():
+    rng = np.random.default_rng(0)
+    flat = 1.0 + 0.01 * rng.standard_normal((3, 5))
+    linear = np.array([[1.0, 2.0, 3.0, 4.0, 5.0]] * 3) + np.arange(3)[:, None]  # each seed its own level
+    done = np.ones(3, bool)
+    out = {x.key: x for x in v.zero_stiffness("Exp. 1", done, flat, flat, done, linear, linear, 5.0,
+                                              scales=(0.0, 0.1, 1.0), drifting=(False, True, True))}
+    assert status(out["exp1.zero_stiffness.exact_model"]) == "holds"
+    assert status(out["exp1.zero_stiffness.cad_gravity"]) == "does not hold"
+    sweep = out["exp1.zero_stiffness.gravity_sweep"]
+    assert sweep.status == "finding" and "between 0 and 0.1" in sweep.measured
+    # the velocity of a drift is not counted a second time: a bounded position with a drifting
+    # velocity holds on the CAD plant, while the exact model needs both bounded
+    out = {x.key: x for x in v.zero_stiffness("Exp. 3", done, flat, linear, done, flat, linear, 0.5, "windows")}
+    assert status(out["exp3.zero_stiffness.cad_gravity"]) == "holds"
+    assert status(out["exp3.zero_stiffness.exact_model"]) == "does not hold"
+    assert "exp3.zero_stiffness.gravity_sweep" not in out
+    stopped = done.copy()
+    stopped[1] = False
+    out = {x.key: x for x in v.zero_stiffness("Exp. 1", stopped, flat, flat, done, flat, flat, 5.0)}
+    assert status(out["exp1.zero_stiffness.exact_model"]) == "does not hold"
+    assert v.rules.drift_onset((0.0, 0.01, 0.1), (False, False, False)) == (0.1, None)
+    assert v.rules.drift_onset((0.1, 0.0), (True, True)) == (None, 0.0)
+    assert v.rules.drift_onset((1.0, 0.0, 0.1), (True, False, True)) == (0.0, 0.1)
 
 
 def test_findings_are_not_judged():
-    lin = np.array([[1.0, 2.0, 3.0], [1.1, 2.1, 3.1]])
-    f = v.exp1_zero_stiffness_exact_model(lin, 5.0)
-    assert f.status == "finding" and not f.paper_claim and "; drifts" in f.measured
-    f = v.exp1_zero_stiffness_exact_model(np.ones((2, 3)), 5.0)
-    assert f.status == "finding" and "no drift" in f.measured
     d = v.exp1_delay(11.7, 100, 1.13, 1)
-    assert d.status == "finding" and not d.paper_claim and "1.130" in d.measured
-    s = v.exp3_sag(0.48, 0.102)
-    assert s.status == "finding" and "10.2 %" in s.measured and "0.48 rad" in s.measured
+    assert d.status == "finding" and not d.paper_claim and "1.130" in d.measured and "rigid plant" in d.measured
+    e = v.exp1_delay(0.01, 0, 0.992, 1, plant="elastic")
+    assert "lifted multirate loop" in e.measured and "zero-order-hold" not in e.measured
+    assert "runs every experiment" in e.note and d.note != e.note
 
 
 # experiment 2 ----------------------------------------------------------------------------
 
 
-def test_exp2_paper_way_within_the_ordinary_tracking_error():
-    # dyadic numbers, so that "exactly at the threshold" is exact in floating point
+def test_exp2_fits_after_the_twin_offset_within_the_declared_margin():
+    # dyadic numbers, so that "exactly at the margin" is exact in floating point; FIT_MARGIN = 0.1
+    assert v.rules.FIT_MARGIN == 0.1
     pred = np.array([2.0**-6, 2.0**-8])
-    ordinary = np.array([[2.0**-8, 2.0**-9], [2.0**-10, 2.0**-10]])
-    measured = pred[:, None] - np.array([[2.0**-8, 2.0**-10], [2.0**-10, 0.0]])  # deviations up to the ordinary error
-    assert status(v.exp2_deflection_paper_way(("SLC", "GTC"), pred, measured, ordinary)) == "holds"
-    worse = measured.copy()
-    worse[0, 1] -= 2.0**-10 + 2.0**-30  # each seed against its own ordinary error
-    assert status(v.exp2_deflection_paper_way(("SLC", "GTC"), pred, worse, ordinary)) == "does not hold"
-    above = pred[:, None] + np.array([[2.0**-8 + 2.0**-30, 0.0], [0.0, 0.0]])  # too large on the other side
-    assert status(v.exp2_deflection_paper_way(("SLC", "GTC"), pred, above, ordinary)) == "does not hold"
+    offset = np.array([[-2.0**-8, -2.0**-9], [-2.0**-10, -2.0**-11]])
+    edge = 0.1 * np.abs(pred)[:, None]
+    measured = pred[:, None] + offset + edge * np.array([[0.999, -0.999], [0.5, 0.0]])
+    res = v.exp2_deflection_paper_way(("SLC", "GTC"), pred, measured, offset)
+    assert status(res) == "holds" and "as the paper read it" in res.measured
+    worse = pred[:, None] + offset + 1.01 * edge  # every seed past the margin
+    assert status(v.exp2_deflection_paper_way(("SLC", "GTC"), pred, worse, offset)) == "does not hold"
+    straddle = measured.copy()
+    straddle[1, 1] = pred[1] + offset[1, 1] - 1.01 * edge[1, 0]  # one seed past it
+    res = v.exp2_deflection_paper_way(("SLC", "GTC"), pred, straddle, offset)
+    assert status(res) == "inconclusive" and res.inconclusive
+    # without the offset the paper's reading would be off by the trajectory's own error
+    assert status(v.exp2_deflection_paper_way(("SLC", "GTC"), pred, measured, 0 * offset)) == "does not hold"
 
 
 def test_exp2_superposition_within_the_coriolis_share():
@@ -263,17 +296,17 @@ def test_exp3_remaining_halfway_rule():
 
 
 def test_exp3_smaller_and_faster():
-    peak = np.array([[0.7, 0.7], [0.046, 0.0465], [0.01, 0.011]])
-    settle = np.array([[math.inf, math.inf], [0.96, 0.97], [0.18, 0.19]])
+    peak = np.array([[0.7, 0.7], [0.046, 0.465], [0.01, 0.11]])
+    settle = np.array([[math.inf, math.inf], [0.96, 9.7], [0.18, 1.9]])
     smaller, faster = v.exp3_smaller_faster(K3, peak, settle)
     assert (status(smaller), status(faster)) == ("holds", "holds")
     p, s = peak.copy(), settle.copy()
-    p[2, 1] = 0.046  # touches SLC
-    s[2, 1] = 0.96
+    p[2, 1] = 0.465  # equals SLC on seed 2
+    s[2, 1] = 9.7
     smaller, faster = v.exp3_smaller_faster(K3, p, s)
     assert (status(smaller), status(faster)) == ("does not hold", "does not hold")
-    p[2, 1] = 0.046 - EPS
-    s[2, 1] = 0.96 - EPS
+    p[2, 1] = 0.465 - EPS
+    s[2, 1] = 9.7 - EPS
     smaller, faster = v.exp3_smaller_faster(K3, p, s)
     assert (status(smaller), status(faster)) == ("holds", "holds")
     # k in any order: SLC is k = 0, the stiffest the largest k
@@ -288,14 +321,45 @@ def test_exp3_stiffness_within_its_band():
     band = np.full((2, 2, 3), 0.001)
     defl = pred + band  # on the edge
     res = v.exp3_stiffness("model", k, defl, pred, band, identity=True)
-    assert status(res) == "holds" and "identity" in res.note
+    assert status(res) == "holds" and res.identity and res.kind == "identity" and "implementation check" in res.note
     d = defl.copy()
     d[1, 0, 2] += 1e-9
     assert status(v.exp3_stiffness("model", k, d, pred, band, identity=True)) == "does not hold"
     d = pred - band
     d[0, 1, 0] -= 1e-9
     res = v.exp3_stiffness("mismatched", k, d, pred, band, identity=False)
-    assert status(res) == "does not hold" and res.key == "exp3.stiffness.mismatched" and "mismatched" in res.claim
+    assert status(res) == "does not hold" and res.key == "exp3.stiffness.mismatched" and res.kind == "claim"
+    assert "exact static equilibrium" in res.rule
+    # the perceived stiffness per pushed joint: tau / deflection over K_eff
+    tau = np.zeros((2, 2, 3))
+    tau[:, :, 0] = 4.0
+    tau[:, :, 1] = 0.1  # below a tenth of the largest: not a pushed joint
+    K_eff = np.array([[400.0, 400.0, 400.0], [800.0, 800.0, 800.0]])
+    res = v.exp3_stiffness("model", k, pred, pred, band, True, tau, K_eff)
+    assert "k = 0: J1 1.000" in res.measured and "k = 100: J1 0.500" in res.measured and "J2" not in res.measured
+
+
+def test_exp3_thresholds_live_in_the_rules():
+    r = v.rules
+    assert r.NOISE_SIGMAS == 3.0 and r.SETTLED == 0.1 and r.EXP2_READ_PART == 0.5
+    # drift after the release: more than 3 sigma between the last two half-seconds
+    assert r.grows_after_release(1.0 + 3.0 * 0.25 + 1e-9, 1.0, 0.25)
+    assert not r.grows_after_release(1.0 + 3.0 * 0.25, 1.0, 0.25)
+    # settled: back within 10 % of the peak deviation above the level before the push
+    t = np.arange(0.0, 2.0, 0.25)
+    e = np.array([0.0, 5.0, 10.0, 3.0, 2.0 + 1e-9, 2.0, 1.0, 1.0])
+    assert r.settle_time(t, e, 0.5, base=1.0, peak=11.0) == pytest.approx(0.75)  # e = 2.0 at t = 1.25
+    assert r.settle_time(t, e, 0.5, base=0.0, peak=11.0) == pytest.approx(1.0)  # e = 1.0 <= 1.1 at t = 1.5
+    assert r.settle_time(t, e, 0.5, base=0.0, peak=1.0) == math.inf
+    # Exp. 2 reads the last half of its window
+    w = r.read_window(np.arange(0.0, 4.0, 0.5), 1.0, 3.0)
+    assert np.flatnonzero(w).tolist() == [4, 5]
+    assert r.residue(2.0, 1.5) == pytest.approx(math.exp(-3.0))
+    band = r.stiffness_band([1e-3, 2e-3], [1e-4, 0.0], [3.0, 4.0], 0.01)
+    np.testing.assert_allclose(band, [1e-3 + 3e-4 + 0.05, 2e-3 + 0.05])
+    assert r.coriolis_share([0.1, -0.3], [10.0, 10.0]) == pytest.approx(0.03)
+    assert r.coriolis_share([], []) == 0.0
+    assert r.decided([True, True]) is True and r.decided([False, False]) is False and r.decided([True, False]) is None
 
 
 def test_exp3_observer_against_its_theory():
@@ -379,16 +443,21 @@ def test_task_rules():
     rms = np.array([[0.003, 0.0031], [0.0009, 0.001]])
     assert status(v.task_stiffer(st, rms)) == "holds"
     touch = rms.copy()
-    touch[1, 1] = 0.003
+    touch[1, 1] = 0.0031  # on seed 2 the stiff K_x equals the soft one
     assert status(v.task_stiffer(st, touch)) == "does not hold"
     assert status(v.task_stiffer(st[::-1], rms[::-1])) == "holds"
 
 
 def test_verdict_records():
-    x = v.exp3_sag(0.4, 0.1)
+    x = v.exp1_delay(11.7, 100, 1.13, 1)
     d = x.to_dict()
-    assert d["status"] == "finding" and d["key"] == "exp3.sag" and d["paper_claim"] is False
+    assert d["status"] == "finding" and d["kind"] == "finding" and d["key"] == "exp1.delay" and d["paper_claim"] is False
     assert v.table([x]) == [d]
+    kinds = {v.Verdict("a", "", "", "", True, "").kind, v.Verdict("a", "", "", "", False, "", paper_claim=False).kind,
+             v.Verdict("a", "", "", "", True, "", identity=True).kind, v.judged("a", "", "", "", None, "").kind}
+    assert kinds == {"claim", "check", "identity"}
+    i = v.judged("a", "", "", "", None, "")
+    assert (i.status, i.to_dict()["status"]) == ("inconclusive", "inconclusive")
 
 
 # the plants: sampled-data stability and the elastic plant's motor side ------------------------

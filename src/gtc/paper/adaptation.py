@@ -17,7 +17,8 @@ simulated LWR IV+ (the setup of gtc.paper.experiments).
 (iii) sweep: Exp. 1's K sweep with adaptation on (every body, both laws)
       against Exp. 1's GTC numbers.
 
-Every realistic run is repeated with the setup's noise seeds, as in Exps. 1-3.
+Every realistic run is repeated with the setup's noise seeds, on the nominal plant (the seeds of
+Exps. 1-3 also draw their plants; here they vary the noise only, see adaptation()).
 """
 
 from __future__ import annotations
@@ -113,8 +114,13 @@ def _mean_over(r, key_values, windows) -> np.ndarray:
 
 
 def adaptation(setup: Setup, e1: Optional[Exp1] = None, progress: Optional[Callable] = None) -> Adaptation:
-    """Run (i)-(iii) (module docstring); e1 gives (iii)'s GTC side (None: run here)."""
+    """Run (i)-(iii) (module docstring); e1 gives (iii)'s GTC side (None: run here). The study
+    runs the nominal plant (its seeds vary the noise only, Setup.plant_draws off): (ii)'s truth is
+    the plant's own payload link, one value for every seed; a setup whose seeds draw their plants
+    (the default) has its Exp. 1 rerun here on the nominal plant for (iii)."""
     started = time.perf_counter()
+    if setup.plant_draws:
+        setup, e1 = dataclasses.replace(setup, plant_draws=False), None
     robot, Om, seeds = setup.controller_robot, setup.Omega, setup.seeds
     N = len(adaptive.body_names(robot))
     start = adaptive.nearest_physical(robot.inertial_parameters(), START_MIN_EIGENVALUE)
@@ -284,7 +290,7 @@ def verdicts(a: Adaptation) -> list[Verdict]:
         ", ".join(f"{l}: {int(a.sweep_finished[i][k > -a.Omega].sum())}/{a.sweep_finished[i][k > -a.Omega].size} finished"
                   for i, l in enumerate(laws)) + f"; at K = -H Omega (no certificate) finished {zero}",
         rules.every_law_certified_stable(k, a.sweep_finished, a.sweep_per_period_q, a.sweep_per_period_qd, a.Omega),
-        "finished, and neither error drifts (per-period RMS growing beyond the seed spread in every period, as exp1.stable)",
+        "finished, and neither error drifts (per-period RMS rising in every period for every seed, as exp1.stable)",
         "at K = -H Omega the adapted loop has no restoring stiffness either", paper_claim=False))
 
     def per_k(ks, x, scale, fmt):  # x (GTC + laws, len(ks), seeds)
@@ -303,8 +309,11 @@ def verdicts(a: Adaptation) -> list[Verdict]:
         "adapt.sweep_velocity_unchanged", "Adaptation (iii)", "with adaptation \"the velocity error remains unchanged\" "
         "as K rises (K >= 0, as exp1.velocity_unchanged)",
         "RMS ||qd_err|| [mrad/s] for k >= 0 = " + per_k(k[pos], qd_all[:, pos], 1e3, ".1f"),
-        rules.every_law_unchanged(a.sweep_rms_qd[:, pos]),
-        "for each law the seed intervals of all k >= 0 share a common value", paper_claim=False))
+        rules.every_law_unchanged_next_to(a.sweep_rms_qd[:, pos], a.sweep_rms_q[:, pos]),
+        f"for each law the equivalence test of exp1.velocity_unchanged (the velocity error's change over k >= 0 at most "
+        f"{rules.EQUIVALENCE_SHARE:g} of the position error's, log scale; seeds either side of the margin: inconclusive); "
+        "every law unchanged: holds, any law changed: does not hold", paper_claim=False,
+        inconclusive=rules.every_law_unchanged_next_to(a.sweep_rms_qd[:, pos], a.sweep_rms_q[:, pos]) is None))
     for key, name, x, g in (("position", "||q_err||", a.sweep_rms_q, a.gtc_rms_q), ("velocity", "||qd_err||", a.sweep_rms_qd, a.gtc_rms_qd)):
         cert = k > -a.Omega
         ratio = np.mean(x[:, cert], axis=2) / np.mean(g[cert], axis=1)

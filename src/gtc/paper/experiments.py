@@ -35,7 +35,9 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from . import rules as _rules
 from . import verdicts as rules
+from .verdicts import _interval
 from ..analysis import tuning
 from ..control.joint import GTC, InertiaScaled
 from ..control.trajectory import Hold, SumOfCosines
@@ -50,6 +52,32 @@ ARMATURE = (0.05, 0.05, 0.02, 0.02, 0.01, 0.005, 0.005)
 # Coulomb of the ISIR URDF (hand-tuned, not measured); reference note, sec. 3
 VISCOUS = (0.674, 0.747, 0.308, 0.842, 0.838, 0.233, 0.193)
 COULOMB = (1.0, 1.0, 1.0, 1.0, 0.4, 0.1, 0.1)
+
+# what a seed draws besides its measurement noise (issue 25: a verdict must hold for what is not
+# known, not only for another noise sequence): a factor per joint on each nominal plant parameter,
+# uniform over its range. The ranges are assumptions, documented here and in the report:
+DRAW_RANGES = {
+    "armature": (0.5, 2.0),  # the rigid plant's invented reflected rotor inertia (no public value)
+    "viscous": (0.5, 2.0),  # order of magnitude only (FloBaRoID), as lwr4plus_elastic's motor_viscous
+    "coulomb": (0.0, 2.0),  # hand-tuned, not measured (ISIR), as lwr4plus_elastic's motor_coulomb
+}
+# the size of the plant's gravity/inertia error: plant = model + c (CAD - model), one c per seed;
+# c > 1 leaves physical inertia (a body's mass or inertia turns negative), so the CAD set is the far end
+CAD_MISMATCH_RANGE = (0.5, 1.0)
+# the elastic plant's joint stiffness and inertia shaping: the ranges of gtc.models.lwr4plus_elastic
+ELASTIC_DRAWN = ("stiffness", "shaped_inertia")
+
+
+def mixed_robot(model: Robot, plant: Robot, scale: float, armature) -> Robot:
+    """A plant between the controller's model (scale 0) and another inertial set (scale 1):
+    every body's 10 inertial parameters model + scale (plant - model), so gravity, M and C
+    move linearly from one to the other. armature: the plant's (nv,) [kg m^2]."""
+    from ..identification.output import identified_urdf
+
+    ta, tb = model.inertial_parameters(), plant.inertial_parameters()
+    robot = Robot.from_urdf(identified_urdf(model, ta + scale * (tb - ta)), armature=armature, physical="ignore")
+    robot._source = f"{model.source} + {scale:.3g} x ({plant.source} - it)"
+    return robot
 
 
 @dataclass(frozen=True)
@@ -83,6 +111,63 @@ class Setup:
     # the elastic plant (gtc.paper.elastic.elastic_setup): elastic joints behind the joint torque
     # loop on the link-side plant robots; None: the rigid plant
     elastic: Optional[ElasticJoints] = None
+    # each seed draws the plant's parameters from their ranges (for_seed); False: every seed runs
+    # the nominal plant and differs only in its noise
+    plant_draws: bool = True
+    drawn: Optional[dict] = None  # for_seed's draw (factors and values), None on the nominal setup
+
+    def for_seed(self, seed: int, *, gravity_scale: Optional[float] = None) -> "Setup":
+        """This setup with seed's plant: armature (rigid), friction, the CAD mismatch's size
+        and (elastic) K_J and B_theta drawn from DRAW_RANGES, CAD_MISMATCH_RANGE and
+        gtc.models.lwr4plus_elastic's ranges, the torque loop's damping redesigned for them.
+        gravity_scale: the Exps. 1-2 plant at that fraction of the CAD mismatch instead of the
+        drawn one (the gravity-error sweep). The draw depends on the seed alone (a generator of
+        its own, apart from the noise's)."""
+        if not self.plant_draws and gravity_scale is None:
+            return self
+        if self.drawn is not None:
+            raise ValueError(f"for_seed: expected the nominal setup, got one already drawn for seed {self.drawn['seed']}")
+        from ..models import lwr4plus_elastic as lp
+
+        n = self.controller_robot.nv
+        rng = np.random.default_rng([int(seed), 25])
+        f = {name: rng.uniform(lo, hi, n) for name, (lo, hi) in DRAW_RANGES.items()}
+        scale = float(rng.uniform(*CAD_MISMATCH_RANGE))
+        el = {}
+        if self.elastic is not None:
+            for name in ELASTIC_DRAWN:
+                par = lp._BY_NAME[name]
+                el[name] = rng.uniform(np.asarray(par.low, float), np.asarray(par.high, float))
+        if not self.plant_draws:  # the sweep on the nominal plant
+            f = {name: np.ones(n) for name in DRAW_RANGES}
+            el = {}
+        if gravity_scale is not None:
+            scale = float(gravity_scale)
+        nominal = Robot.lwr4plus("cad")
+        arm_exp12, arm_exp3 = self.plant_robot.armature * f["armature"], self.interaction_plant_robot.armature * f["armature"]
+        plant_robot = mixed_robot(self.controller_robot, nominal, scale, arm_exp12)
+        interaction = self.interaction_plant_robot.rebuilt(self.interaction_plant_robot.urdf, armature=arm_exp3,
+                                                           source=f"{self.interaction_plant_robot.source}, armature drawn")
+        fr = self.friction
+        friction = Friction(np.broadcast_to(np.asarray(fr.viscous, float), (n,)) * f["viscous"],
+                            np.broadcast_to(np.asarray(fr.coulomb, float), (n,)) * f["coulomb"], fr.velocity_scale)
+        elastic = self.elastic
+        if elastic is not None:
+            p = elastic.arrays(n)
+            mf = elastic.motor_friction
+            motor = None if mf is None else Friction(
+                np.broadcast_to(np.asarray(mf.viscous, float), (n,)) * f["viscous"],
+                np.broadcast_to(np.asarray(mf.coulomb, float), (n,)) * f["coulomb"], mf.velocity_scale)
+            K_J = el.get("stiffness", p["stiffness"])
+            Bt = el.get("shaped_inertia", p["motor_inertia"] if p["shaped_inertia"].size == 0 else p["shaped_inertia"])
+            # the torque loop's damping by its design rule (lwr4plus_elastic): damping ratio
+            # TORQUE_LOOP_DAMPING_RATIO of B_theta theta'' + tau_J + (D + D_J) K_J^-1 tau_J' = u
+            D = 2 * lp.TORQUE_LOOP_DAMPING_RATIO * np.sqrt(K_J * Bt) - p["damping"]
+            elastic = dataclasses.replace(elastic, stiffness=K_J, shaped_inertia=Bt, torque_damping=D, motor_friction=motor)
+        drawn = {"seed": int(seed), "cad_mismatch": scale, **{k: v.tolist() for k, v in f.items()},
+                 **{k: v.tolist() for k, v in el.items()}}
+        return dataclasses.replace(self, plant_robot=plant_robot, interaction_plant_robot=interaction, friction=friction,
+                                   elastic=elastic, drawn=drawn)
 
     @property
     def label(self) -> str:
@@ -146,7 +231,14 @@ class Setup:
             "measurement": f"q + N(0, {self.measurement.q_noise_std:g} rad), velocity {self.measurement.velocity} "
             f"({self.measurement.velocity_cutoff:g} Hz), delay {self.measurement.delay_ticks} ticks",
             "control rate": f"{1 / self.dt:g} Hz, zero-order hold; plant RK4 at the same period",
-            "noise seeds (each realistic run repeated)": list(self.seeds),
+            "seeds (each realistic run repeated)": list(self.seeds),
+            "what each seed draws": ("nothing but its noise (plant_draws=False)" if not self.plant_draws else
+                                     "its noise, and factors per joint, uniform over: " + ", ".join(
+                                         f"{k} x{lo:g}-{hi:g}" for k, (lo, hi) in DRAW_RANGES.items())
+                                     + f"; the CAD mismatch's size x{CAD_MISMATCH_RANGE[0]:g}-{CAD_MISMATCH_RANGE[1]:g}"
+                                     + ("" if self.elastic is None else "; K_J and B_theta over the ranges of "
+                                        "gtc.models.lwr4plus_elastic, the torque loop's damping redesigned")),
+            **({f"seed {sd}: drawn": self.for_seed(sd).drawn for sd in self.seeds} if self.plant_draws else {}),
             "Omega [1/s]": self.Omega,
             "H, Exps. 1-2 [Nms/rad]": self.H_tracking.tolist(),
             "H, Exp. 3 [Nms/rad]": self.H_interaction.tolist(),
@@ -176,14 +268,15 @@ class Setup:
 
 def paper_setup(*, quick: bool = False) -> Setup:
     """The paper's Sec. 4 parameters (DESIGN.md, 'The paper's experiments').
-    quick=True (for tests) runs fewer seeds and fewer trajectory periods in
-    Exp. 1, changing no gain, trajectory or push: every rule still applies."""
+    quick=True (for tests) runs fewer seeds (two; the per-seed drift test keeps
+    Exp. 1's six periods: its false-alarm rate (1 / 5!)^2), fewer configurations
+    and sweep points, changing no gain, trajectory or push: every rule still applies."""
     ctrl = Robot.lwr4plus("identified")
     periods = [5.0, 2.5]
     traj = SumOfCosines(
         [0.0, 0.5, 0.0, -1.2, 0.0, 0.6, 0.0],
         [[0.5, 0.4, 0.5, 0.4, 0.6, 0.5, 0.8], [0.1, -0.1, 0.1, -0.1, 0.1, -0.1, 0.1]],
-        periods, 20.0 if quick else 30.0,
+        periods, 30.0,
     )
     return Setup(
         controller_robot=ctrl,
@@ -214,6 +307,11 @@ def paper_setup(*, quick: bool = False) -> Setup:
         task_duration=6.0,
         quick=quick,
     )
+
+
+# the gravity-error sweep at zero stiffness (Exp. 1): fractions of the CAD set's mismatch
+GRAVITY_SCALES = (0.0, 0.01, 0.03, 0.1, 0.3, 1.0)
+GRAVITY_SCALES_QUICK = (0.0, 0.1, 1.0)
 
 
 def _gtc(robot, k, Omega, H):
@@ -253,75 +351,109 @@ class Exp1:
     rms_q: np.ndarray  # (len(k), seeds) RMS ||q_err|| over the run [rad]
     rms_qd: np.ndarray  # (len(k), seeds) RMS ||qd_err|| (true velocity) [rad/s]
     rms_qd_measured: np.ndarray  # (len(k), seeds) with the controller's measured velocity
-    rms_qd_noise_free: np.ndarray  # (len(k),) the same runs without measurement noise
+    rms_qd_noise_free: np.ndarray  # (len(k), seeds) each run's noise-free twin (same plant draw)
     rms_qd_noise_part: np.ndarray  # (len(k), seeds) RMS ||qd_err(noisy) - qd_err(noise-free)||
     per_period_q: np.ndarray  # (len(k), seeds, periods - 1) per-period RMS ||q_err||, first period left out
     per_period_qd: np.ndarray
-    zero_stiffness_exact_model: np.ndarray  # (seeds, periods - 1) per-period RMS ||q_err|| at k = -Omega, plant = model
+    exact_finished: np.ndarray  # (seeds,) k = -Omega on a plant equal to the controller's model
+    exact_per_period_q: np.ndarray  # (seeds, periods - 1) its per-period RMS ||q_err||
+    exact_per_period_qd: np.ndarray
+    gravity_scales: tuple  # the sweep at k = -Omega: plant gravity = model + c (CAD - model)
+    gravity_per_period_q: np.ndarray  # (len(scales), seeds, periods - 1)
+    gravity_finished: np.ndarray  # (len(scales), seeds)
     delay_check: dict  # the same tracking with a measurement delay of one tick
     Omega: float
     period: float
+    plant: str = "rigid"
+
+    @property
+    def zero_stiffness_exact_model(self) -> np.ndarray:
+        """(seeds, periods - 1) per-period RMS ||q_err|| at k = -Omega, plant = model."""
+        return self.exact_per_period_q
+
+    @property
+    def gravity_drifts(self) -> np.ndarray:
+        """(len(scales),) whether the position error drifts at each gravity-error scale (rules.drifts)."""
+        return np.array([not _rules.bounded(f, p) for f, p in zip(self.gravity_finished, self.gravity_per_period_q)])
 
 
 def experiment1(setup: Setup, progress: Optional[Callable] = None) -> Exp1:
     robot, H, P = setup.controller_robot, setup.H_tracking, setup.period
     seeds, traj = setup.seeds, setup.trajectory
     quiet = dataclasses.replace(setup.measurement, q_noise_std=0.0)
+    drawn = {seed: setup.for_seed(seed) for seed in seeds}
 
     def run(k, seed, plant, name):
         sc = Scenario(robot=robot, controller=_gtc(robot, k, setup.Omega, H), trajectory=traj, duration=traj.duration,
                       plant=plant, dt=setup.dt, seed=seed, max_error=3.0, name=name)
         return simulate(sc, raise_on_failure=False)
 
+    def periods(r):
+        return (per_period_rms(r.t, np.linalg.norm(r.q_err, axis=1), P), per_period_rms(r.t, np.linalg.norm(r.qd_err, axis=1), P))
+
     shape = (len(setup.k_values), len(seeds))
     finished = np.zeros(shape, bool)
-    rms_q, rms_qd, rms_qdm, noise_part = (np.zeros(shape) for _ in range(4))
-    free = np.zeros(len(setup.k_values))
+    rms_q, rms_qd, rms_qdm, noise_part, free = (np.zeros(shape) for _ in range(5))
     pq, pqd, first, certs = [], [], [], []
     for i, k in enumerate(setup.k_values):
-        _progress(progress, f"exp1: K = {k:g} H  [{i + 1}/{len(setup.k_values)}], {len(seeds)} seeds + noise-free")
-        r0 = run(k, seeds[0], setup.plant(measurement=quiet), f"exp1 K = {k:g} H noise-free")
-        free[i] = r0.metrics["rms_qd_err"]
+        _progress(progress, f"exp1: K = {k:g} H  [{i + 1}/{len(setup.k_values)}], {len(seeds)} seeds, each with its noise-free twin")
         qpp, qdpp = [], []
         for j, seed in enumerate(seeds):
-            r = run(k, seed, setup.plant(), f"exp1 K = {k:g} H")
+            s = drawn[seed]
+            r0 = run(k, seed, s.plant(measurement=quiet), f"exp1 K = {k:g} H noise-free")
+            free[i, j] = r0.metrics["rms_qd_err"]
+            r = run(k, seed, s.plant(), f"exp1 K = {k:g} H")
             finished[i, j] = r.success
             rms_q[i, j], rms_qd[i, j] = r.metrics["rms_q_err"], r.metrics["rms_qd_err"]
             rms_qdm[i, j] = _rms(np.linalg.norm(r.qd_meas - r.qd_des, axis=1))
             m = min(r.t.size, r0.t.size)
             noise_part[i, j] = _rms(np.linalg.norm(r.qd_err[:m] - r0.qd_err[:m], axis=1))
-            qpp.append(per_period_rms(r.t, np.linalg.norm(r.q_err, axis=1), P))
-            qdpp.append(per_period_rms(r.t, np.linalg.norm(r.qd_err, axis=1), P))
+            a, b = periods(r)
+            qpp.append(a)
+            qdpp.append(b)
             if j == 0:
                 first.append(r)
         pq.append(_stack(qpp))
         pqd.append(_stack(qdpp))
         certs.append(_gtc(robot, k, setup.Omega, H).certificate)
-    # zero stiffness on a plant equal to the controller's model: the drift without mismatch
+    # zero stiffness on a plant equal to the controller's model (friction, armature and noise kept)
     _progress(progress, "exp1: zero stiffness on the controller's own model")
-    exact = _stack([per_period_rms(r.t, np.linalg.norm(r.q_err, axis=1), P) for r in
-                    (run(-setup.Omega, s, setup.plant(robot=setup.interaction_plant_robot), "exp1 exact model") for s in seeds)])
+    exact = [run(-setup.Omega, s, drawn[s].plant(robot=drawn[s].interaction_plant_robot), "exp1 exact model") for s in seeds]
+    exact_pp = [periods(r) for r in exact]
+    # where the drift begins: the plant's gravity error from none to the CAD set's (the seeds' other draws kept)
+    scales = GRAVITY_SCALES_QUICK if setup.quick else GRAVITY_SCALES
+    sweep_q, sweep_finished = [], []
+    for c in scales:
+        _progress(progress, f"exp1: zero stiffness, gravity error x{c:g} of the CAD set's")
+        rs = [run(-setup.Omega, s, setup.for_seed(s, gravity_scale=c).plant(), f"exp1 gravity x{c:g}") for s in seeds]
+        sweep_q.append(_stack([periods(r)[0] for r in rs]))
+        sweep_finished.append([r.success for r in rs])
+    n_per = min(x.shape[1] for x in sweep_q)
     # sensitivity: one tick of measurement delay, K = 0
     _progress(progress, "exp1: delay sensitivity")
     delayed = dataclasses.replace(setup.measurement, delay_ticks=1)
+    s0 = drawn[seeds[0]]
     if setup.measurement.delay_ticks == 1 and 0.0 in setup.k_values:  # the elastic setup: Exp. 1 itself is delayed
         d = first[list(setup.k_values).index(0.0)]
     else:
-        d = run(0.0, seeds[0], setup.plant(measurement=delayed), "exp1 delay")
+        d = run(0.0, seeds[0], s0.plant(measurement=delayed), "exp1 delay")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         if setup.elastic is None:
-            check = tuning.sampled_data_margin(setup.plant_robot, H, setup.Omega, setup.dt, K=0 * H, delay_ticks=1, samples=30,
+            check = tuning.sampled_data_margin(s0.plant_robot, H, setup.Omega, setup.dt, K=0 * H, delay_ticks=1, samples=30,
                                                warn=False)
         else:
             check = tuning.sampled_data_margin(robot, H, setup.Omega, setup.dt, K=0 * H, delay_ticks=1, samples=30, warn=False,
-                                               plant="elastic", elastic=setup.elastic, plant_robot=setup.plant_robot,
+                                               plant="elastic", elastic=s0.elastic, plant_robot=s0.plant_robot,
                                                velocity=setup.measurement.velocity,
                                                velocity_cutoff=setup.measurement.velocity_cutoff)
     delay_check = {"rms_qd": d.metrics["rms_qd_err"], "saturated_ticks": d.saturated_ticks, "success": d.success,
                    "radius": check.radius.tolist(), "delay_ticks": 1}
     return Exp1(tuple(setup.k_values), tuple(seeds), tuple(first), tuple(certs), finished, rms_q, rms_qd, rms_qdm, free,
-                noise_part, np.array(pq), np.array(pqd), exact, delay_check, setup.Omega, P)
+                noise_part, np.array(pq), np.array(pqd), np.array([r.success for r in exact]),
+                _stack([a for a, _ in exact_pp]), _stack([b for _, b in exact_pp]), tuple(scales),
+                np.array([x[:, :n_per] for x in sweep_q]), np.array(sweep_finished, bool), delay_check, setup.Omega, P,
+                setup.label)
 
 
 def _stack(rows) -> np.ndarray:
@@ -340,7 +472,8 @@ class Exp2:
     undisturbed: tuple  # Result per parameterization, first seed
     disturbed: tuple
     predicted: np.ndarray  # (2, nv): K_eff^-1 tau_ext [rad]
-    measured: np.ndarray  # (2, seeds): mean joint-2 error over the second half of the window, disturbed run [rad]
+    measured: np.ndarray  # (2, seeds): mean measured joint-2 error (q_meas - q_des) over the read window, disturbed run [rad]
+    offset: np.ndarray  # (2, seeds): the same of the undisturbed twin run (the trajectory's own error there) [rad]
     ordinary: np.ndarray  # (2, seeds): RMS joint-2 error at the same phase one period later (no torques) [rad]
     superposition: np.ndarray  # (2, seeds): (disturbed - undisturbed) joint-2 error / prediction
     coriolis_share: np.ndarray  # (2,): max over the window of |(C Omega q_pred)_2| / (K_eff q_pred)_2
@@ -361,21 +494,25 @@ def experiment2(setup: Setup, progress: Optional[Callable] = None) -> Exp2:
     S = len(setup.seeds)
     und, dis = [], []
     pred = np.zeros((2, robot.nv))
-    measured, ordinary, sup, share = np.zeros((2, S)), np.zeros((2, S)), np.zeros((2, S)), np.zeros(2)
+    measured, offset, ordinary, sup = (np.zeros((2, S)) for _ in range(4))
+    share = np.zeros(2)
     for i, k in enumerate(ks):
         _progress(progress, f"exp2: K = {k:g} H  [{i + 1}/2], {S} seeds")
         pred[i] = tuning.static_deflection(k * H, H, setup.Omega, setup.exp2_torque)
         for j, seed in enumerate(setup.seeds):
+            plant = setup.for_seed(seed).plant()
             runs = []
             for d in ((), dist):
                 sc = Scenario(robot=robot, controller=_gtc(robot, k, setup.Omega, H), trajectory=traj,
-                              duration=setup.exp2_duration, plant=setup.plant(), disturbances=d, dt=setup.dt, seed=seed,
+                              duration=setup.exp2_duration, plant=plant, disturbances=d, dt=setup.dt, seed=seed,
                               name=f"exp2 K = {k:g} H" + (" with torques" if d else ""))
                 runs.append(simulate(sc, raise_on_failure=False))
             u, r = runs
-            window = (r.t >= t0 + 0.5 * (t1 - t0)) & (r.t < t1)
-            later = (r.t >= t0 + P + 0.5 * (t1 - t0)) & (r.t < t1 + P)  # same phase, no torques
-            measured[i, j] = r.q_err[window, 1].mean()
+            window = _rules.read_window(r.t, t0, t1)
+            later = _rules.read_window(r.t, t0 + P, t1 + P)  # same phase, no torques
+            # what the paper measured: the controller's own position signal against the desired one
+            measured[i, j] = (r.q_meas - r.q_des)[window, 1].mean()
+            offset[i, j] = (u.q_meas - u.q_des)[window, 1].mean()
             ordinary[i, j] = _rms(r.q_err[later, 1])
             sup[i, j] = (r.q_err - u.q_err)[window, 1].mean() / pred[i, 1]
             if j == 0:
@@ -383,18 +520,16 @@ def experiment2(setup: Setup, progress: Optional[Callable] = None) -> Exp2:
                 dis.append(r)
         share[i] = _coriolis_share(robot, k * H + H * setup.Omega, setup.Omega, pred[i], dis[i], (t0, t1))
     return Exp2(("SLC (K = 0)", f"GTC (K = {setup.exp2_k_gtc:g} H)"), ks, tuple(und), tuple(dis), pred, measured,
-                ordinary, sup, share, (t0, t1))
+                offset, ordinary, sup, share, (t0, t1))
 
 
 def _coriolis_share(robot, K_eff, Omega, q_pred, r: Result, window) -> float:
     """The Coriolis part -C(q, qd) Omega of Table 1's effective P-gain acting on the predicted
-    deflection, relative to K_eff's action, on joint 2, maximised over the window."""
+    deflection, relative to K_eff's action, on joint 2, over every tenth tick of the window
+    (rules.coriolis_share)."""
     idx = np.flatnonzero((r.t >= window[0]) & (r.t < window[1]))[::10]
-    out = 0.0
-    for i in idx:
-        C = robot.coriolis_matrix(r.q_des[i], r.qd_des[i])
-        out = max(out, abs((C @ (Omega * q_pred))[1]) / abs(K_eff[1] * q_pred[1]))
-    return out
+    action = [(robot.coriolis_matrix(r.q_des[i], r.qd_des[i]) @ (Omega * q_pred))[1] for i in idx]
+    return _rules.coriolis_share(action, np.full(len(action), K_eff[1] * q_pred[1]))
 
 
 # experiment 3 -----------------------------------------------------------------
@@ -413,23 +548,34 @@ class Exp3:
     stiffness_k: tuple  # the k with K_eff > 0
     deflection: np.ndarray  # (len(stiffness_k), seeds, nv) at the end of the push [rad]
     predicted: np.ndarray  # (len(stiffness_k), seeds, nv) K_eff^-1 tau_ext at the end of the push
-    band: np.ndarray  # (len(stiffness_k), seeds, nv) friction + noise + the unsettled transient
+    band: np.ndarray  # (len(stiffness_k), seeds, nv) friction + noise + the unsettled transient (rules.stiffness_band)
     mismatched_deflection: np.ndarray  # the same on the CAD plant, measured from the pose before the push
-    mismatched_predicted: np.ndarray
-    mismatched_band: np.ndarray  # the same + the plant's gravity mismatch (exact static equilibria)
+    mismatched_predicted: np.ndarray  # the exact static equilibrium with the plant's gravity (pushed - at rest)
+    mismatched_band: np.ndarray  # friction + noise + the unsettled transient, nothing else
     observer_error: np.ndarray  # (len(k), seeds, nv) |tau_hat - tau_ext| at the end of the push [Nm]
     observer_unmodelled_error: np.ndarray  # |tau_hat - F(tau_ext - tau_f - B qdd)|, F the observer's first-order filter
     observer_allowed: np.ndarray  # the largest 0.2 s mean of that difference before the push (noise)
     observer_friction: np.ndarray  # |tau_f| of the arm at the end of the push [Nm]
-    sag_with_cad_plant: float  # ||q_err|| at the end with the CAD plant at zero stiffness [rad]
-    gravity_mismatch: float  # ||g_cad - g_identified|| / ||g_identified|| at the pose
+    sag_with_cad_plant: float  # ||q_err|| at the end with the CAD plant at zero stiffness, first seed [rad]
+    gravity_mismatch: float  # ||g_cad - g_identified|| / ||g_identified|| at the pose (the nominal CAD set)
     observer_gain: float
     Omega: float
+    # zero stiffness (k = -Omega), read over the last ZERO_STIFFNESS_SPAN s in ZERO_STIFFNESS_WINDOW s windows
+    # (the first left out): on the model plant (the pushed run) and on the CAD plant (a hold, no push)
+    exact_finished: Optional[np.ndarray] = None  # (seeds,)
+    exact_windows_q: Optional[np.ndarray] = None  # (seeds, windows) RMS ||q_err|| [rad]
+    exact_windows_qd: Optional[np.ndarray] = None
+    cad_finished: Optional[np.ndarray] = None
+    cad_windows_q: Optional[np.ndarray] = None
+    cad_windows_qd: Optional[np.ndarray] = None
+    sag: Optional[np.ndarray] = None  # (seeds,) ||q_err|| at the end on the CAD plant [rad]
     # elastic plant only (None on the rigid one): the motor-side static deflection on the model plant
     motor_deflection: Optional[np.ndarray] = None  # (len(stiffness_k), seeds, nv) theta change from before to the end of the push [rad]
     motor_predicted: Optional[np.ndarray] = None  # (K_eff^-1 - K_J^-1) tau_ext + K_J^-1 (g(q_end) - g(q_before)) (gtc.paper.elastic)
     motor_band: Optional[np.ndarray] = None
     series_predicted: Optional[np.ndarray] = None  # the hypothesis of a collocated motor-position loop, (K_eff^-1 + K_J^-1) tau_ext
+    tau_end: Optional[np.ndarray] = None  # (len(stiffness_k), seeds, nv) tau_ext at the end of the push, model plant [Nm]
+    mismatched_tau_end: Optional[np.ndarray] = None  # the same on the CAD plant
 
     @property
     def deflection_error(self) -> np.ndarray:
@@ -484,7 +630,19 @@ def settling_residue(plant: Robot, K_eff, H, Omega, friction: Friction, q, elaps
     A = np.block([[np.zeros((n, n)), np.eye(n)],
                   [-Minv @ np.diag(K_eff), -Minv @ (M @ np.diag(np.full(n, Omega)) + np.diag(H) + D)]])
     lam = float(np.min(-np.linalg.eigvals(A).real))
-    return math.exp(-lam * elapsed)
+    return _rules.residue(lam, elapsed)
+
+
+ZERO_STIFFNESS_SPAN = 3.0  # [s] Exp. 3's zero-stiffness reading: the last 3 s (after the release) ...
+ZERO_STIFFNESS_WINDOW = 0.5  # [s] ... in half-second windows, the first left out (the release's transient)
+
+
+def windows_rms(t, x, span: float, width: float) -> np.ndarray:
+    """RMS of x over consecutive windows of `width` [s] covering the last `span` [s] of t, the
+    first window left out."""
+    n = int(round(span / width))
+    start = t[-1] + (t[1] - t[0]) - span
+    return np.array([_rms(x[(t >= start + i * width) & (t < start + (i + 1) * width)]) for i in range(1, n)])
 
 
 def experiment3(setup: Setup, progress: Optional[Callable] = None) -> Exp3:
@@ -496,37 +654,44 @@ def experiment3(setup: Setup, progress: Optional[Callable] = None) -> Exp3:
     finished, drift = np.zeros((nk, S), bool), np.zeros((nk, S), bool)
     peak, remaining, settle = (np.zeros((nk, S)) for _ in range(3))
     obs_err, obs_unmodelled, obs_allowed, obs_friction = (np.zeros((nk, S, n)) for _ in range(4))
-    defl = {name: tuple(np.zeros((len(stiff_k), S, n)) for _ in range(3)) for name in ("model", "cad")}
+    defl = {name: tuple(np.zeros((len(stiff_k), S, n)) for _ in range(4)) for name in ("model", "cad")}
     motor = tuple(np.zeros((len(stiff_k), S, n)) for _ in range(4))  # elastic: deflection, predicted, band, series
+    exact_w = ([], [], [])  # finished, windows q, windows qd at k = -Omega on the model plant
     # the deflection is read over the last 0.2 s of the push, this long after the force is full
     elapsed = push.t_end - 0.2 - (push.t_start + push.rise)
+    drawn = {seed: setup.for_seed(seed) for seed in setup.seeds}
 
-    def run(k, seed, plant_robot, name, disturbances=(push,), max_error=1.0, q0=None):
+    def run(k, s: Setup, seed, plant_robot, name, disturbances=(push,), max_error=1.0, q0=None):
         sc = Scenario(robot=robot, controller=_gtc(robot, k, Om, H), trajectory=Hold(setup.exp3_q), q0=q0,
-                      duration=setup.exp3_duration, plant=setup.plant(robot=plant_robot), disturbances=list(disturbances),
+                      duration=setup.exp3_duration, plant=s.plant(robot=plant_robot), disturbances=list(disturbances),
                       dt=setup.dt, seed=seed, observer_gain=setup.observer_gain, name=name, max_error=max_error)
         return simulate(sc, raise_on_failure=False)
+
+    def zero_windows(r):
+        return (windows_rms(r.t, np.linalg.norm(r.q_err, axis=1), ZERO_STIFFNESS_SPAN, ZERO_STIFFNESS_WINDOW),
+                windows_rms(r.t, np.linalg.norm(r.qd_err, axis=1), ZERO_STIFFNESS_SPAN, ZERO_STIFFNESS_WINDOW))
 
     for i, k in enumerate(setup.exp3_k_values):
         _progress(progress, f"exp3: K = {k:g} H  [{i + 1}/{nk}], {S} seeds")
         Keff = np.diag(tuning.contact_stiffness(k * H, H, Om))
         Keffs.append(Keff)
-        for plant_name, plant_robot in (("model", setup.interaction_plant_robot), ("cad", setup.plant_robot)):
-            if plant_name == "cad" and k not in stiff_k:
-                continue
-            if k in stiff_k:
-                s = stiff_k.index(k)
-                # the static prediction on this plant: K_eff^-1 tau_ext, and the exact equilibria
-                # with the plant's own gravity (before and during the push)
-                at_rest = static_equilibrium(robot, plant_robot, Keff, setup.exp3_q, push.frame, np.zeros(3))
-                pushed = static_equilibrium(robot, plant_robot, Keff, setup.exp3_q, push.frame, push.force)
-                residue = settling_residue(setup.reduced_robot(plant_robot), Keff, H, Om, setup.seen_friction(),
-                                           setup.exp3_q, elapsed)
-            for j, seed in enumerate(setup.seeds):
+        for j, seed in enumerate(setup.seeds):
+            s = drawn[seed]
+            for plant_name, plant_robot in (("model", s.interaction_plant_robot), ("cad", s.plant_robot)):
+                if plant_name == "cad" and k not in stiff_k:
+                    continue
+                if k in stiff_k:
+                    si = stiff_k.index(k)
+                    # the exact static equilibria of the controller on this plant (its own gravity),
+                    # before and during the push, and the slowest mode's residue
+                    at_rest = static_equilibrium(robot, plant_robot, Keff, setup.exp3_q, push.frame, np.zeros(3))
+                    pushed = static_equilibrium(robot, plant_robot, Keff, setup.exp3_q, push.frame, push.force)
+                    residue = settling_residue(s.reduced_robot(plant_robot), Keff, H, Om, s.seen_friction(), setup.exp3_q,
+                                               elapsed)
                 # the run starts at rest: at the static equilibrium of the controller on this plant
                 q0 = setup.exp3_q + (at_rest if k in stiff_k else 0.0)
-                r = run(k, seed, plant_robot, f"exp3 K = {k:g} H" + (" CAD plant" if plant_name == "cad" else ""), q0=q0)
-                m = _push_measures(r, push, setup, plant_robot.armature - robot.armature)
+                r = run(k, s, seed, plant_robot, f"exp3 K = {k:g} H" + (" CAD plant" if plant_name == "cad" else ""), q0=q0)
+                m = _push_measures(r, push, s, plant_robot.armature - robot.armature)
                 if plant_name == "model":
                     if j == 0:
                         res.append(r)
@@ -536,32 +701,47 @@ def experiment3(setup: Setup, progress: Optional[Callable] = None) -> Exp3:
                     obs_unmodelled[i, j] = np.abs(m["tau_hat"] - m["observer_expected"])
                     obs_allowed[i, j] = m["observer_floor"]
                     obs_friction[i, j] = np.abs(m["friction"])
+                    if k <= -Om:
+                        wq, wqd = zero_windows(r)
+                        exact_w[0].append(r.success)
+                        exact_w[1].append(wq)
+                        exact_w[2].append(wqd)
                 if k not in stiff_k:
                     continue
-                d, p, b = defl[plant_name]
-                p[s, j] = m["tau_ext"] / Keff
-                d[s, j] = m["q_err_end"] - (m["q_err_before"] if plant_name == "cad" else 0.0)
-                exact = pushed - at_rest
-                b[s, j] = (np.abs(m["friction"]) / Keff + 3 * m["q_err_std"] + np.linalg.norm(exact) * residue
-                           + np.abs(exact - p[s, j]))
+                d, p, b, tau = defl[plant_name]
+                tau[si, j] = m["tau_ext"]
+                if plant_name == "model":
+                    # plant = model: the static equilibrium is K_eff^-1 tau_ext by construction
+                    p[si, j] = m["tau_ext"] / Keff
+                    d[si, j] = m["q_err_end"]
+                else:
+                    # the exact static equilibrium with the plant's own gravity, from the pose before the push
+                    p[si, j] = pushed - at_rest
+                    d[si, j] = m["q_err_end"] - m["q_err_before"]
+                b[si, j] = _rules.stiffness_band(np.abs(m["friction"]) / Keff, m["q_err_std"], pushed - at_rest, residue)
                 if setup.elastic is not None and plant_name == "model":
-                    md, mp, mb, sp = motor[0], motor[1], motor[2], motor[3]
-                    K_J = setup.elastic.arrays(n)["stiffness"]
-                    md[s, j] = m["theta_end"] - m["theta_before"]
+                    md, mp, mb, sp = motor
+                    K_J = s.elastic.arrays(n)["stiffness"]
+                    md[si, j] = m["theta_end"] - m["theta_before"]
                     dg = plant_robot.gravity(setup.exp3_q + m["q_err_end"]) - plant_robot.gravity(setup.exp3_q + m["q_err_before"])
-                    mp[s, j] = m["tau_ext"] / Keff - m["tau_ext"] / K_J + dg / K_J
-                    sp[s, j] = m["tau_ext"] / Keff + m["tau_ext"] / K_J
+                    mp[si, j] = m["tau_ext"] / Keff - m["tau_ext"] / K_J + dg / K_J
+                    sp[si, j] = m["tau_ext"] / Keff + m["tau_ext"] / K_J
                     # the link's band, plus what the friction and the noise do to the spring
-                    mb[s, j] = b[s, j] + np.abs(m["friction"]) / K_J + 3 * m["theta_std"]
-    # the zero-stiffness hold on the CAD plant: the gravity-model error is not resisted
+                    mb[si, j] = b[si, j] + np.abs(m["friction"]) / K_J + _rules.NOISE_SIGMAS * m["theta_std"]
+    # zero stiffness on the CAD plant: a hold without a push, the gravity-model error unresisted
     _progress(progress, "exp3: zero stiffness on the CAD plant")
-    sag = run(-Om, setup.seeds[0], setup.plant_robot, "exp3 sag", disturbances=(), max_error=3.0)
+    cad = [run(-Om, drawn[seed], seed, drawn[seed].plant_robot, "exp3 sag", disturbances=(), max_error=3.0)
+           for seed in setup.seeds]
+    cad_w = [zero_windows(r) for r in cad]
     g_id, g_cad = robot.gravity(setup.exp3_q), setup.plant_robot.gravity(setup.exp3_q)
+    sag = np.array([np.linalg.norm(r.q_err[-1]) for r in cad])
     return Exp3(tuple(setup.exp3_k_values), tuple(res), tuple(Keffs), finished, drift, peak, remaining, settle,
-                stiff_k, *defl["model"], *defl["cad"], obs_err, obs_unmodelled, obs_allowed, obs_friction,
-                float(np.linalg.norm(sag.q_err[-1])),
-                float(np.linalg.norm(g_cad - g_id) / np.linalg.norm(g_id)), setup.observer_gain, Om,
-                *(motor if setup.elastic is not None else (None,) * 4))
+                stiff_k, *defl["model"][:3], *defl["cad"][:3], obs_err, obs_unmodelled, obs_allowed, obs_friction,
+                float(sag[0]), float(np.linalg.norm(g_cad - g_id) / np.linalg.norm(g_id)), setup.observer_gain, Om,
+                np.array(exact_w[0], bool), _stack(exact_w[1]), _stack(exact_w[2]),
+                np.array([r.success for r in cad], bool), _stack([w[0] for w in cad_w]), _stack([w[1] for w in cad_w]), sag,
+                *(motor if setup.elastic is not None else (None,) * 4),
+                tau_end=defl["model"][3], mismatched_tau_end=defl["cad"][3])
 
 
 def _push_measures(r: Result, push: FramePush, setup: Setup, armature_gap) -> dict:
@@ -574,7 +754,6 @@ def _push_measures(r: Result, push: FramePush, setup: Setup, armature_gap) -> di
     last, previous = t >= t[-1] - 0.5, (t >= t[-1] - 1.0) & (t < t[-1] - 0.5)
     base, sigma = e[before].mean(), e[before].std()
     p = e[during].max()
-    inside = np.flatnonzero((t >= push.t_end) & (e <= base + 0.1 * (p - base)))
     # what the observer should report (theory of the momentum observer): a first-order filter
     # of gain K_O of every torque its model lacks, tau_ext - tau_f - B qdd (the plant's friction
     # and armature), computed here from the plant's true state
@@ -594,8 +773,8 @@ def _push_measures(r: Result, push: FramePush, setup: Setup, armature_gap) -> di
     pre = gap[(t >= 0.2) & (t < push.t_start)]
     means = np.array([pre[i:i + w].mean(axis=0) for i in range(0, max(len(pre) - w, 0) + 1, max(w // 4, 1))])
     return {
-        "peak": p, "remaining": e[last].mean(), "settle": t[inside[0]] - push.t_end if inside.size else math.inf,
-        "drift": bool(e[last].mean() - e[previous].mean() > 3 * sigma),
+        "peak": p, "remaining": e[last].mean(), "settle": _rules.settle_time(t, e, push.t_end, base, p),
+        "drift": _rules.grows_after_release(e[last].mean(), e[previous].mean(), sigma),
         "q_err_end": r.q_err[end].mean(axis=0), "q_err_before": r.q_err[before].mean(axis=0),
         "q_err_std": r.q_err[before].std(axis=0),
         "theta_end": None if r.theta is None else r.theta[end].mean(axis=0),
@@ -606,7 +785,7 @@ def _push_measures(r: Result, push: FramePush, setup: Setup, armature_gap) -> di
         # the noise of a 0.2 s mean: the pre-push maximum, or 3 standard deviations of the mean
         # of a first-order filtered noise (correlation time 1 / K_O) over the window itself
         "observer_floor": np.maximum(np.abs(means).max(axis=0),
-                                     3 * gap[end].std(axis=0) * math.sqrt(2 / (setup.observer_gain * 0.2))),
+                                     _rules.NOISE_SIGMAS * gap[end].std(axis=0) * math.sqrt(2 / (setup.observer_gain * 0.2))),
     }
 
 
@@ -627,6 +806,7 @@ class Theory:
     gamma_tolerance: np.ndarray  # (len(gammas), nv) the slow pole's residue at the end
     gamma_growth: np.ndarray  # ||q_err|| at the end over at the middle
     gamma_linear_growth: float  # the same for a linear drift from the torque's onset
+    plant: str = "rigid"
 
     @property
     def decay_rate_fit(self) -> float:
@@ -706,7 +886,7 @@ def theory(setup: Setup, progress: Optional[Callable] = None) -> Theory:
     t_end = T - setup.dt
     linear = (t_end - t_on) / ((T / 2) - t_on)
     return Theory(alpha, decay, dts, tuple(rates), tuple(devs), gammas, tuple(runs), np.array(defl), np.array(pred),
-                  np.array(tol), np.array(growth), float(linear))
+                  np.array(tol), np.array(growth), float(linear), setup.label)
 
 
 # task space (Sec. 3.3) ---------------------------------------------------------
@@ -748,13 +928,13 @@ def task_space(setup: Setup, progress: Optional[Callable] = None) -> TaskSpace:
     results, finished = [], np.zeros((2, S), bool)
     rms, final = np.zeros((2, S)), np.zeros((2, S))
     fe, pred, band = np.zeros((2, S, 3)), np.zeros((2, S, 3)), np.zeros((2, S, 3))
-    coulomb = np.asarray(setup.friction.coulomb, float)
     for i, k in enumerate(stiff):
         _progress(progress, f"task space: K_x = {k:g} N/m  [{i + 1}/2], {S} seeds")
         ctrl = TaskGTC(robot, frame="lwr_link_7", orientation=True, joints=["e1"], K=[k] * 3 + [k / 10] * 3 + [k / 10],
                        Omega=20.0, H=[30, 30, 30, 10, 5, 2, 2])
         for j, seed in enumerate(setup.seeds):
-            sc = Scenario(robot=robot, controller=ctrl, trajectory=circle, duration=duration, plant=setup.plant(),
+            sd = setup.for_seed(seed)
+            sc = Scenario(robot=robot, controller=ctrl, trajectory=circle, duration=duration, plant=sd.plant(),
                           dt=setup.dt, seed=seed, q0=q0, name=f"task K_x = {k:g}")
             r = simulate(sc, raise_on_failure=False)
             if j == 0:
@@ -768,8 +948,8 @@ def task_space(setup: Setup, progress: Optional[Callable] = None) -> TaskSpace:
             J = _task_jacobian(ctrl, q)
             A = J.T @ np.diag(ctrl.K) + np.diag(ctrl.H) @ np.linalg.solve(J, np.diag(ctrl.Omega))
             Ainv = np.linalg.inv(A)
-            pred[i, j] = (Ainv @ (robot.gravity(q) - setup.plant_robot.gravity(q)))[:3]
-            band[i, j] = (np.abs(Ainv) @ coulomb)[:3]
+            pred[i, j] = (Ainv @ (robot.gravity(q) - sd.plant_robot.gravity(q)))[:3]
+            band[i, j] = (np.abs(Ainv) @ np.broadcast_to(np.asarray(sd.friction.coulomb, float), (robot.nv,)))[:3]
     return TaskSpace(stiff, tuple(results), rms, final, finished, fe, pred, band, q0)
 
 
@@ -785,33 +965,41 @@ def verdicts(e1: Optional[Exp1] = None, e2: Optional[Exp2] = None, e3: Optional[
         k = np.asarray(e1.k_values, float)
         pos = k >= 0
         out.append(rules.exp1_position_falls(k, e1.rms_q))
-        out.append(rules.exp1_velocity_unchanged(k[pos], e1.rms_qd[pos], e1.rms_qd_noise_free[pos], e1.rms_qd_noise_part[pos]))
+        out += rules.exp1_velocity_unchanged(k[pos], e1.rms_q[pos], e1.rms_qd_measured[pos], e1.rms_qd[pos],
+                                             e1.rms_qd_noise_free[pos], e1.rms_qd_noise_part[pos])
         out += rules.exp1_negative_k(k, e1.rms_q, e1.rms_qd, e1.Omega)
         out += rules.exp1_stability(k, e1.finished, e1.per_period_q, e1.per_period_qd, e1.Omega, e1.period)
-        out.append(rules.exp1_zero_stiffness_exact_model(e1.zero_stiffness_exact_model, e1.period))
+        z = int(np.flatnonzero(k <= -e1.Omega)[0])
+        out += rules.zero_stiffness("Exp. 1", e1.exact_finished, e1.exact_per_period_q, e1.exact_per_period_qd,
+                                    e1.finished[z], e1.per_period_q[z], e1.per_period_qd[z], e1.period,
+                                    scales=e1.gravity_scales, drifting=e1.gravity_drifts)
         dc = e1.delay_check
-        out.append(rules.exp1_delay(dc["rms_qd"], dc["saturated_ticks"], max(dc["radius"]), dc["delay_ticks"]))
+        out.append(rules.exp1_delay(dc["rms_qd"], dc["saturated_ticks"], max(dc["radius"]), dc["delay_ticks"], e1.plant))
     if e2 is not None:
-        out.append(rules.exp2_deflection_paper_way(e2.labels, e2.predicted[:, 1], e2.measured, e2.ordinary))
+        out.append(rules.exp2_deflection_paper_way(e2.labels, e2.predicted[:, 1], e2.measured, e2.offset))
         out.append(rules.exp2_superposition(e2.labels, e2.superposition, e2.coriolis_share))
     if e3 is not None:
         out.append(rules.exp3_stable(e3.k_values, e3.finished, e3.drift_after_release))
         out.append(rules.exp3_remaining(e3.k_values, e3.remaining, e3.peak, e3.Omega))
         out += rules.exp3_smaller_faster(e3.k_values, e3.peak, e3.settle_time)
-        out.append(rules.exp3_stiffness("model", e3.stiffness_k, e3.deflection, e3.predicted, e3.band, True))
+        K = [e3.K_eff[e3.k_values.index(kk)] for kk in e3.stiffness_k]
+        out.append(rules.exp3_stiffness("model", e3.stiffness_k, e3.deflection, e3.predicted, e3.band, True, e3.tau_end, K))
         out.append(rules.exp3_stiffness("mismatched", e3.stiffness_k, e3.mismatched_deflection,
-                                        e3.mismatched_predicted, e3.mismatched_band, False))
+                                        e3.mismatched_predicted, e3.mismatched_band, False, e3.mismatched_tau_end, K))
         out.append(rules.exp3_observer(e3.k_values, e3.observer_error, e3.observer_unmodelled_error, e3.observer_allowed,
                                        e3.observer_friction, e3.observer_gain))
-        out.append(rules.exp3_sag(e3.sag_with_cad_plant, e3.gravity_mismatch))
+        out += rules.zero_stiffness("Exp. 3", e3.exact_finished, e3.exact_windows_q, e3.exact_windows_qd, e3.cad_finished,
+                                    e3.cad_windows_q, e3.cad_windows_qd, ZERO_STIFFNESS_WINDOW, "windows",
+                                    mismatch=e3.gravity_mismatch,
+                                    extra=f"; the arm sags {_interval(e3.sag, 1, '.2f')} rad by the end")
         if e3.motor_deflection is not None:
             out.append(rules.exp3_motor_side(e3.stiffness_k, e3.motor_deflection, e3.motor_predicted, e3.motor_band,
                                              e3.series_predicted))
     if th is not None:
-        out.append(rules.theory_decay(th.alpha, th.decay_dts, th.decay_rates, th.decay_max_rel_dev))
+        out.append(rules.theory_decay(th.alpha, th.decay_dts, th.decay_rates, th.decay_max_rel_dev, th.plant))
         inside = np.asarray(th.gammas) > -1
         out.append(rules.theory_gamma(np.asarray(th.gammas)[inside], th.gamma_deflection[inside], th.gamma_predicted[inside],
-                                      th.gamma_tolerance[inside]))
+                                      th.gamma_tolerance[inside], identity=th.plant == "rigid"))
         for g, gr in zip(np.asarray(th.gammas)[~inside], th.gamma_growth[~inside]):
             out.append(rules.theory_gamma_boundary(float(g), float(gr), th.gamma_linear_growth))
     if stability is not None:

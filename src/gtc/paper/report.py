@@ -196,26 +196,29 @@ def versions() -> dict:
     }
 
 
+MARKS = {"holds": "OK", "does not hold": "NO", "inconclusive": "??", "finding": "--"}
+CLASSES = {"holds": "holds", "does not hold": "no", "inconclusive": "inconclusive", "finding": "finding"}
+TAGS = {"claim": "", "check": " (not a claim of the paper)", "identity": " (implementation check: holds by construction)",
+        "finding": ""}
+
+
 def verdict_table_text(verdicts) -> str:
     """The verdicts as plain text: mark, experiment and claim, then the measured numbers."""
     lines = []
     for v in verdicts:
-        mark = {"holds": "OK", "does not hold": "NO", "finding": "--"}[v.status]
-        tag = "" if v.paper_claim else "  (not a claim of the paper)"
-        lines.append(f"{mark:<3}{v.experiment:<21}{v.claim}{tag}")
+        lines.append(f"{MARKS[v.status]:<3}{v.experiment:<21}{v.claim}{TAGS[v.kind]}")
         lines.append(f"{'':<24}{v.measured}")
     return "\n".join(lines)
 
 
 def verdict_columns_text(columns: dict) -> str:
-    """One table, a column per plant: key, then each plant's mark (OK / NO / --, blank where the
-    plant has no such verdict); below, each verdict's claim and numbers per plant."""
+    """One table, a column per plant: key, then each plant's mark (OK / NO / ?? inconclusive /
+    -- finding, blank where the plant has no such verdict)."""
     keys = _keys(columns)
     by = {p: {v.key: v for v in vs} for p, vs in columns.items()}
-    mark = {"holds": "OK", "does not hold": "NO", "finding": "--"}
     lines = ["".join(f"{p:<9}" for p in columns) + "key"]
     for k in keys:
-        lines.append("".join(f"{mark[by[p][k].status] if k in by[p] else '':<9}" for p in columns) + k)
+        lines.append("".join(f"{MARKS[by[p][k].status] if k in by[p] else '':<9}" for p in columns) + k)
     return "\n".join(lines)
 
 
@@ -226,22 +229,55 @@ def _keys(columns: dict) -> list:
     return keys
 
 
+def _cell_html(v) -> str:
+    """One plant's verdict: its own status, kind, claim, numbers, rule and note (each plant's
+    column carries its own text: a claim, rule or note may differ between plants)."""
+    return (f"<td class='{CLASSES[v.status]}'><b>{v.status}</b>{html.escape(TAGS[v.kind])}<br>{html.escape(v.claim)}"
+            f"<br><br>{html.escape(v.measured)}<br><br><i>rule:</i> {html.escape(v.rule)}"
+            + (f"<br><i>note:</i> {html.escape(v.note)}" if v.note else "") + "</td>")
+
+
 def _verdict_columns_html(columns: dict) -> str:
-    """The verdict table with a column per plant, each cell its status and numbers."""
+    """The verdict table with a column per plant, each cell its plant's own verdict (_cell_html)."""
     by = {p: {v.key: v for v in vs} for p, vs in columns.items()}
-    cls = {"holds": "holds", "does not hold": "no", "finding": "finding"}
     rows = []
     for k in _keys(columns):
         first = next(by[p][k] for p in columns if k in by[p])
-        cells = "".join(
-            f"<td class='{cls[by[p][k].status]}'><b>{by[p][k].status}</b><br>{html.escape(by[p][k].measured)}</td>"
-            if k in by[p] else "<td>(not run on this plant)</td>" for p in columns)
-        rows.append(f"<tr><td>{html.escape(first.experiment)}</td><td>{html.escape(first.claim)}"
-                    f"{'' if first.paper_claim else ' <i>(not a claim of the paper)</i>'}<br><code>{k}</code></td>{cells}"
-                    f"<td>{html.escape(first.rule)}</td><td>{html.escape(first.note)}</td></tr>")
+        cells = "".join(_cell_html(by[p][k]) if k in by[p] else "<td>(not run on this plant)</td>" for p in columns)
+        rows.append(f"<tr><td>{html.escape(first.experiment)}<br><code>{k}</code></td>{cells}</tr>")
     head = "".join(f"<th>{html.escape(p)} plant</th>" for p in columns)
-    return (f"<h2>Verdicts</h2><table><tr><th>experiment</th><th>claim</th>{head}<th>rule</th><th>note</th></tr>"
-            + "".join(rows) + "</table>")
+    return f"<h2>Verdicts</h2><table><tr><th>experiment</th>{head}</tr>" + "".join(rows) + "</table>"
+
+
+def verdict_table_rst(columns: dict) -> str:
+    """The site's verdict table (docs/tutorials/reproduce.rst, between its '.. verdicts:begin'
+    and '.. verdicts:end' lines) from a run's verdicts: a column per plant ('\\-': the plant
+    has no such verdict), the key, and the claim of the first plant that has it."""
+    by = {p: {v.key: v for v in vs} for p, vs in columns.items()}
+    plants = list(columns)
+    lines = [".. list-table::", "   :header-rows: 1", "   :widths: 10 10 22 58", ""]
+    lines += ["   * - " + plants[0]] + [f"     - {p}" for p in plants[1:]] + ["     - key", "     - claim"]
+    for k in _keys(columns):
+        first = next(by[p][k] for p in plants if k in by[p])
+        cells = [by[p][k].status if k in by[p] else "\\-" for p in plants]
+        claim = first.claim.replace("*", "\\*") + TAGS[first.kind]
+        lines += ["   * - " + cells[0]] + [f"     - {c}" for c in cells[1:]] + [f"     - {k}", f"     - {claim}"]
+    return "\n".join(lines) + "\n"
+
+
+def write_verdict_table(doc: Path, columns: dict) -> bool:
+    """Rewrite doc's verdict block from columns; True if it changed."""
+    text = Path(doc).read_text()
+    begin, end = ".. verdicts:begin", ".. verdicts:end"
+    if begin not in text or end not in text:
+        raise ValueError(f"doc: expected a file with '{begin}' and '{end}' lines, got {doc}")
+    head, rest = text.split(begin, 1)
+    marker_line, rest = rest.split("\n", 1)
+    _, tail = rest.split(end, 1)
+    new = head + begin + marker_line + "\n\n" + verdict_table_rst(columns) + "\n" + end + tail
+    if new != text:
+        Path(doc).write_text(new)
+    return new != text
 
 
 def _table_html(rows, header) -> str:
@@ -254,10 +290,11 @@ def write_html(out: Path, setup, verdicts, figures, elapsed: float, columns: Opt
                elastic_setup=None) -> Path:
     css = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222} table{border-collapse:collapse;margin:1em 0}"
            " td,th{border:1px solid #bbb;padding:4px 8px;font-size:0.9em;vertical-align:top} th{background:#eee}"
-           " .holds{background:#e3f6e3} .no{background:#fbe2e2} .finding{background:#eef} img{max-width:100%}")
+           " .holds{background:#e3f6e3} .no{background:#fbe2e2} .inconclusive{background:#fff4cc} .finding{background:#eef}"
+           " img{max-width:100%}")
     vrows = "".join(
-        f"<tr class='{ {'holds': 'holds', 'does not hold': 'no', 'finding': 'finding'}[v.status] }'><td>{html.escape(v.experiment)}</td>"
-        f"<td>{html.escape(v.claim)}{'' if v.paper_claim else ' <i>(not a claim of the paper)</i>'}</td>"
+        f"<tr class='{CLASSES[v.status]}'><td>{html.escape(v.experiment)}</td>"
+        f"<td>{html.escape(v.claim)}{html.escape(TAGS[v.kind])}</td>"
         f"<td>{html.escape(v.measured)}</td><td><b>{v.status}</b></td><td>{html.escape(v.rule)}</td><td>{html.escape(v.note)}</td></tr>"
         for v in verdicts
     )
@@ -309,7 +346,7 @@ def _rng(x, scale=1.0, fmt=".2f") -> str:
 
 
 def _section_exp1(e1: ex.Exp1, out: Path):
-    rows = [(f"{k:g} H", c, _rng(q, 1e3, ".3f"), _rng(qd, 1e3), _rng(qdm, 1e3), f"{1e3 * qf:.2f}", _rng(qn, 1e3),
+    rows = [(f"{k:g} H", c, _rng(q, 1e3, ".3f"), _rng(qd, 1e3), _rng(qdm, 1e3), _rng(qf, 1e3), _rng(qn, 1e3),
              f"{int(f.sum())}/{f.size}")
             for k, c, q, qd, qdm, qf, qn, f in zip(e1.k_values, e1.certificates, e1.rms_q, e1.rms_qd, e1.rms_qd_measured,
                                                    e1.rms_qd_noise_free, e1.rms_qd_noise_part, e1.finished)]
@@ -488,7 +525,10 @@ def _run(tmp: Path, only, quick: bool, progress, plants=("rigid",)) -> dict:
                elastic_setup=None if elastic is None else elastic["setup"])
     return {"verdicts": verdicts, "elastic_verdicts": None if elastic is None else elastic["verdicts"], "columns": columns,
             "elapsed": elapsed, "elapsed_rigid": rigid_time, "elapsed_elastic": None if elastic is None else elastic["elapsed"],
-            "adaptation_elapsed": None if ad is None else ad.elapsed}
+            "adaptation_elapsed": None if ad is None else ad.elapsed,
+            # the measurements behind the verdicts, per plant (tests recompute the printed numbers from them)
+            "data": {"rigid": dict(e1=e1, e2=e2, e3=e3, th=th, ts=ts, st=st, ad=ad),
+                     "elastic": None if elastic is None else elastic["data"]}}
 
 
 def _run_elastic(tmp: Path, only, quick: bool, progress) -> dict:
@@ -526,7 +566,8 @@ def _run_elastic(tmp: Path, only, quick: bool, progress) -> dict:
             for r in runs:
                 _raw(r, d)
     return {"verdicts": verdicts, "figures": figures, "setup": setup, "stability": st,
-            "elapsed": time.perf_counter() - started}
+            "elapsed": time.perf_counter() - started,
+            "data": dict(e1=e1, e2=e2, e3=e3, th=th, st=st, vs=vs if "exp1" in only else None)}
 
 
 RAW_ROWS = 10000  # raw time series longer than this are saved decimated (every k-th tick)
@@ -542,3 +583,34 @@ def _raw(result, directory: Path):
         thin = {k: v[::step] for k, v in result.arrays().items()}
         result = dataclasses.replace(result, **thin, log_every=result.log_every * step)
     result._write(d, csv=False, compress=True)
+
+
+def load_columns(run) -> dict:
+    """A report folder's verdicts (verdicts.json, verdicts_elastic.json) as {plant: [Verdict]}."""
+    from .verdicts import Verdict
+
+    run = Path(run)
+    names = (("rigid", "verdicts.json"), ("elastic", "verdicts_elastic.json"))
+    found = {p: run / f for p, f in names if (run / f).is_file()}
+    if not found:
+        raise ValueError(f"run: expected a gtc reproduce folder with verdicts.json or verdicts_elastic.json, got {run}")
+    fields = {f.name for f in dataclasses.fields(Verdict)}
+    return {p: [Verdict(**{k: v for k, v in d.items() if k in fields}) for d in json.loads(f.read_text())]
+            for p, f in found.items()}
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m gtc.paper.report",
+                                 description="write the site's verdict table from a gtc reproduce folder")
+    ap.add_argument("--table", required=True, metavar="RUN", help="the report folder of a full gtc reproduce")
+    ap.add_argument("--doc", default="docs/tutorials/reproduce.rst", help="the page whose verdict block is rewritten")
+    args = ap.parse_args(argv)
+    changed = write_verdict_table(Path(args.doc), load_columns(args.table))
+    print(f"{args.doc}: {'rewritten' if changed else 'unchanged'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -17,6 +17,16 @@ import math
 import numpy as np
 
 HALFWAY = 0.5  # between two hypotheses (e.g. a linear drift and a settling transient): decide for the nearer
+# declared margins (issue 25: fixed before measuring, planted either side in tests/test_verdicts.py)
+NOISE_SIGMAS = 3.0  # a noise band: 3 standard deviations (a Gaussian leaves it with probability 0.27 %)
+SETTLED = 0.1  # settled: back within 10 % of the peak deviation (the customary settling level)
+EXP2_READ_PART = 0.5  # Exp. 2 reads the deflection over the last half of the torque window (the first half settles)
+# "unchanged": a change at most a tenth of the change it accompanies, on a log scale (an order of magnitude
+# smaller); the paper contrasts the velocity error ("remains unchanged") with the position error ("decreases")
+EQUIVALENCE_SHARE = 0.1
+# Exp. 2 "fits": the measured deflection, less the undisturbed twin's offset, within 10 % of K_eff^-1 tau_ext
+# (the paper's Fig. 3d gives no number; 10 % is the margin declared here)
+FIT_MARGIN = 0.1
 
 
 # the spread over seeds --------------------------------------------------------------
@@ -27,26 +37,36 @@ def above(a, b) -> bool:
     return bool(np.min(a) > np.max(b))
 
 
+def paired_above(a, b) -> bool:
+    """a, b (seeds,): for every seed a exceeds b. Each seed is one drawn plant with its own noise
+    (gtc.paper.experiments.Setup.for_seed), so the comparison that is robust to what is not known
+    is the one made on every plant: seed by seed, not across plants, whose spread is not noise."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return bool(a.shape == b.shape and a.size and (a > b).all())
+
+
 def common_value(groups) -> bool:
     """The seed intervals [min, max] of all groups share at least one value."""
     return bool(max(np.min(g) for g in groups) <= min(np.max(g) for g in groups))
 
 
 def grows_every_period(per_period) -> bool:
-    """(seeds, periods): every period's seed interval lies above the previous one's. For a
-    stationary (bounded) signal each step happens with probability 1 / C(2S, S) at S
-    seeds, so P periods give a false alarm rate of C(2S, S)^-(P-1)."""
+    """(seeds, periods): every seed's per-period value rises from each period to the next. The
+    seeds draw their plants (gtc.paper.experiments.Setup.for_seed), so values of different seeds
+    are not exchangeable, but the periods of one seed are for a stationary (bounded) signal: each
+    seed's P values then come in rising order with probability 1 / P!, and S independent seeds all
+    do with (1 / P!)^S (false_alarm_rate)."""
     x = np.atleast_2d(np.asarray(per_period, dtype=float))
-    return bool(x.shape[1] >= 2 and all(above(x[:, p + 1], x[:, p]) for p in range(x.shape[1] - 1)))
+    return bool(x.shape[1] >= 2 and (np.diff(x, axis=1) > 0).all())
 
 
 def false_alarm_rate(seeds: int, periods: int) -> float:
-    """The chance that a stationary signal passes grows_every_period."""
-    return float(math.comb(2 * seeds, seeds) ** -(periods - 1))
+    """The chance that a stationary signal passes grows_every_period: (1 / periods!)^seeds."""
+    return float(math.factorial(periods) ** -seeds)
 
 
 def drifts(per_period) -> bool:
-    """A drift: the per-period RMS grows in every period beyond the seed spread, and the
+    """A drift: the per-period RMS grows in every period for every seed, and the
     growth does not slow down: the last increase is at least half the first (halfway
     between a linear drift, ratio 1, and a settling transient, whose increases shrink
     geometrically towards 0)."""
@@ -61,10 +81,10 @@ def drifts(per_period) -> bool:
 
 
 def falls(k, values) -> bool:
-    """values (len(k), seeds): each larger k gives a smaller value for every seed."""
+    """values (len(k), seeds): each larger k gives a smaller value, seed by seed (paired_above)."""
     order = np.argsort(np.asarray(k, float))
     v = np.asarray(values, float)[order]
-    return all(above(v[i], v[i + 1]) for i in range(len(v) - 1))
+    return all(paired_above(v[i], v[i + 1]) for i in range(len(v) - 1))
 
 
 def unchanged(values) -> bool:
@@ -79,15 +99,15 @@ def negative_k(k, Omega: float) -> np.ndarray:
 
 
 def negative_k_larger(k, values, Omega: float) -> bool:
-    """Every negative k above SLC (k = 0), beyond the spread."""
+    """Every negative k above SLC (k = 0), seed by seed (paired_above)."""
     i0 = int(np.flatnonzero(np.asarray(k, float) == 0)[0])
-    return all(above(values[j], values[i0]) for j in negative_k(k, Omega))
+    return all(paired_above(values[j], values[i0]) for j in negative_k(k, Omega))
 
 
 def negative_k_smaller(k, values, Omega: float) -> bool:
-    """Every negative k below SLC (k = 0), beyond the spread."""
+    """Every negative k below SLC (k = 0), seed by seed (paired_above)."""
     i0 = int(np.flatnonzero(np.asarray(k, float) == 0)[0])
-    return all(above(values[i0], values[j]) for j in negative_k(k, Omega))
+    return all(paired_above(values[i0], values[j]) for j in negative_k(k, Omega))
 
 
 def certified_stable(k, finished, per_period_q, per_period_qd, Omega: float) -> bool:
@@ -136,10 +156,10 @@ def remains(k, remaining, peak, Omega: float) -> bool:
 
 
 def stiffest_below_slc(k, values) -> bool:
-    """The largest k below SLC (k = 0) for every seed."""
+    """The largest k below SLC (k = 0), seed by seed (paired_above)."""
     k = np.asarray(k, float)
     i0, ih = int(np.flatnonzero(k == 0)[0]), int(np.argmax(k))
-    return above(values[i0], values[ih])
+    return paired_above(values[i0], values[ih])
 
 
 def within_band(value, predicted, band) -> bool:
@@ -237,6 +257,15 @@ def every_law_unchanged(values) -> bool:
     return all(unchanged(v) for v in np.asarray(values, float))
 
 
+def every_law_unchanged_next_to(values, reference, share: float = EQUIVALENCE_SHARE) -> "bool | None":
+    """values, reference (laws, len(k), seeds): unchanged_next_to for every law; False if any law
+    changed, True if every law is unchanged, else None (inconclusive)."""
+    d = [unchanged_next_to(v, r, share) for v, r in zip(np.asarray(values, float), np.asarray(reference, float))]
+    if any(x is False for x in d):
+        return False
+    return True if all(x is True for x in d) else None
+
+
 def lower_at_every_certified_k(k, adaptive, reference, Omega: float) -> bool:
     """adaptive (laws, len(k), seeds), reference (len(k), seeds): at every k > -Omega every
     law's seeds below the reference's (seed intervals disjoint). Threshold: the measured
@@ -252,3 +281,109 @@ def every_law_certified_stable(k, finished, per_period_q, per_period_qd, Omega: 
     certified_stable(k, ...) for every law: the paper's stability range K > -H Omega (eq. 26),
     a drift judged on the measured spread (drifts)."""
     return all(certified_stable(k, f, pq, pqd, Omega) for f, pq, pqd in zip(finished, per_period_q, per_period_qd))
+
+
+# three-valued rules and the thresholds once built into the experiments ------------------
+
+
+
+
+def decided(inside) -> "bool | None":
+    """inside: one bool per seed (within a declared margin or not). True if every seed is inside,
+    False if none is, None (inconclusive) if the seeds straddle the margin: the run-to-run spread
+    cannot tell the result from the margin."""
+    inside = np.asarray(inside, bool).ravel()
+    if inside.all():
+        return True
+    if not inside.any():
+        return False
+    return None
+
+
+def log_change(values):
+    """values (len(k), seeds) > 0: each seed's change over k on a log scale, log(max_k / min_k),
+    as (forced, allowed): the smallest and the largest over the seeds (seed by seed: each seed is
+    one drawn plant, paired_above)."""
+    v = np.asarray(values, float)
+    per_seed = np.log(v.max(axis=0) / v.min(axis=0))
+    return float(per_seed.min()), float(per_seed.max())
+
+
+def unchanged_next_to(values, reference, share: float = EQUIVALENCE_SHARE) -> "bool | None":
+    """An equivalence test. values, reference (len(k), seeds) > 0: values is "unchanged" over k
+    if its largest change over the seeds (allowed) is at most `share` of the smallest change the
+    reference shows (forced); it changed if even its smallest change (forced) exceeds that
+    margin; otherwise the seeds straddle the margin: None (inconclusive)."""
+    margin = share * log_change(reference)[0]
+    forced, allowed = log_change(values)
+    if allowed <= margin:
+        return True
+    if forced > margin:
+        return False
+    return None
+
+
+def fits_offset(measured, predicted, offset, margin: float = FIT_MARGIN) -> "bool | None":
+    """Exp. 2, the paper's measurement with its expected offset. measured, offset (controllers,
+    seeds) [rad]: the measured joint error over the read window and the undisturbed twin run's
+    signed error over the same window (what the trajectory alone gives); predicted (controllers,):
+    K_eff^-1 tau_ext. Inside: |measured - offset - predicted| <= margin |predicted|; decided()."""
+    measured, predicted, offset = (np.asarray(x, float) for x in (measured, predicted, offset))
+    p = predicted[:, None]
+    return decided(np.abs(measured - offset - p) <= margin * np.abs(p))
+
+
+def grows_after_release(last_mean, previous_mean, sigma) -> bool:
+    """Exp. 3: the error's mean over the last half-second exceeds the one before it by more
+    than NOISE_SIGMAS noise standard deviations (of the error before the push)."""
+    return bool(last_mean - previous_mean > NOISE_SIGMAS * sigma)
+
+
+def settle_time(t, e, t_release: float, base: float, peak: float) -> float:
+    """Exp. 3: the time from the release until ||q_err|| is back within SETTLED of the peak
+    deviation above its level before the push [s]; inf if never."""
+    t, e = np.asarray(t, float), np.asarray(e, float)
+    inside = np.flatnonzero((t >= t_release) & (e <= base + SETTLED * (peak - base)))
+    return float(t[inside[0]] - t_release) if inside.size else math.inf
+
+
+def read_window(t, t0: float, t1: float):
+    """Exp. 2: the ticks of the torque window [t0, t1) over which the deflection is read (its
+    last EXP2_READ_PART)."""
+    t = np.asarray(t, float)
+    return (t >= t1 - EXP2_READ_PART * (t1 - t0)) & (t < t1)
+
+
+def residue(rate: float, elapsed: float) -> float:
+    """The fraction exp(-rate elapsed) of a step that a mode decaying at `rate` [1/s] keeps
+    after `elapsed` [s]."""
+    return math.exp(-rate * elapsed)
+
+
+def stiffness_band(friction_deflection, noise_std, step, residue_fraction: float):
+    """Exp. 3's band around a predicted static deflection [rad], per joint: the deflection the
+    friction can hold (K_eff^-1 |tau_f|), NOISE_SIGMAS noise standard deviations, and the part
+    residue_fraction of the step |step| the slowest mode has not yet completed."""
+    return (np.asarray(friction_deflection, float) + NOISE_SIGMAS * np.asarray(noise_std, float)
+            + np.linalg.norm(step) * residue_fraction)
+
+
+def coriolis_share(coriolis_action, stiffness_action) -> float:
+    """Exp. 2's tolerance: the largest |(C Omega q_pred)_j| / |(K_eff q_pred)_j| over the window's
+    samples (arrays of the same shape): Table 1's Coriolis part of the effective P-gain against
+    K_eff, acting on the predicted deflection."""
+    c, s = np.abs(np.asarray(coriolis_action, float)), np.abs(np.asarray(stiffness_action, float))
+    return float(np.max(c / s)) if c.size else 0.0
+
+
+def drift_onset(scales, drifting) -> tuple:
+    """The gravity-error sweep at zero stiffness: scales (ascending) and whether each drifts;
+    (the largest scale below the first drifting one, the first drifting scale); None where absent."""
+    s, d = np.asarray(scales, float), np.asarray(drifting, bool)
+    order = np.argsort(s)
+    s, d = s[order], d[order]
+    first = np.flatnonzero(d)
+    if not first.size:
+        return (float(s[-1]) if s.size else None, None)
+    i = int(first[0])
+    return (float(s[i - 1]) if i > 0 else None, float(s[i]))

@@ -149,7 +149,7 @@ def velocity_verdict(labels, k, rms_qd, rms_qd_measured, finished, Omega: float)
         "velocity.claim", "Velocity study", "negative K lowers the velocity error (Fig. 1b) under some property of the "
         "real arm: joint stiffness, torque loop, noise, quantization, velocity filter or delay",
         measured, bool(found), "a variant reproduces the claim when all its runs finished and every seed of every "
-        "negative k lies below every seed of SLC (the rule of exp1.negative_k_velocity), true or measured velocity",
+        "negative k lies below every seed of SLC (seed intervals disjoint: the study runs the nominal plant, its seeds vary the noise only), true or measured velocity",
         "one factor at a time around the elastic plant of gtc reproduce", paper_claim=False)
 
 

@@ -8,18 +8,26 @@ attacked by `make mutation`); this module names the claims in the paper's words
 and writes the numbers. Three kinds of threshold are used, and each rule says
 which:
 
-- the run-to-run spread: each realistic run is repeated with several noise
-  seeds; "A is smaller than B" means every seed's A is below every seed's B
-  (the seed intervals do not overlap), "unchanged" means the seed intervals of
-  all parameterizations share a common value;
+- the seeds: each realistic run is repeated with several seeds, each drawing
+  its own plant (armature, friction, the size of the CAD mismatch, on the
+  elastic plant K_J and B_theta, from their documented ranges) and its own
+  noise; "A is smaller than B" means A is below B for every seed, seed by seed
+  (the claim must hold on every drawn plant); a drift is a rise in every
+  period for every seed;
+- margins declared before measuring (gtc.paper.rules: "unchanged" is an
+  equivalence test against a tenth of the accompanying change, Exp. 2's fit
+  is within 10 % of the prediction); seeds either side of a margin make the
+  verdict "inconclusive";
 - a bound the paper's own equations give (friction holding a static
   deflection, the Coriolis share of the effective P-gain of Table 1, the slow
   pole of (13)-(14), a linear drift at zero stiffness);
-- the measurement itself (the ordinary tracking error at the same phase of the
-  trajectory, the observer's output before any push).
+- the measurement itself (the undisturbed twin run's error over the same
+  window, the observer's output before any push).
 
 A verdict that is not a claim of the paper (task space, the observer's
-accuracy, sensitivities) says so in `paper_claim`; a finding has holds=None.
+accuracy, sensitivities) says so in `paper_claim`; one that holds by construction
+(plant = the controller's model) is marked `identity`, an implementation check;
+a finding has holds=None.
 """
 
 from __future__ import annotations
@@ -43,13 +51,32 @@ class Verdict:
     rule: str  # the decision rule and where its threshold comes from
     note: str = ""
     paper_claim: bool = True  # False: checked here, but not a claim of the paper
+    # True: holds by construction (plant = the controller's model): an implementation check, not evidence
+    identity: bool = False
+    # True (with holds=None): judged, but the seeds straddle the rule's declared margin
+    inconclusive: bool = False
 
     @property
     def status(self) -> str:
-        return "finding" if self.holds is None else ("holds" if self.holds else "does not hold")
+        if self.holds is None:
+            return "inconclusive" if self.inconclusive else "finding"
+        return "holds" if self.holds else "does not hold"
+
+    @property
+    def kind(self) -> str:
+        """"claim" (the paper's), "check" (judged here, not the paper's), "identity" (an
+        implementation check that holds by construction) or "finding" (reported, not judged)."""
+        if self.holds is None and not self.inconclusive:
+            return "finding"
+        return "identity" if self.identity else ("claim" if self.paper_claim else "check")
 
     def to_dict(self) -> dict:
-        return asdict(self) | {"status": self.status}
+        return asdict(self) | {"status": self.status, "kind": self.kind}
+
+
+def judged(key, experiment, claim, measured, decision, rule, note="", **kw) -> "Verdict":
+    """A verdict from a three-valued rule (True, False, or None: inconclusive)."""
+    return Verdict(key, experiment, claim, measured, decision, rule, note, inconclusive=decision is None, **kw)
 
 
 # the spread helpers, re-exported for readers of this module
@@ -74,26 +101,43 @@ def exp1_position_falls(k, rms_q) -> Verdict:
     return Verdict(
         "exp1.position_falls", "Exp. 1", "\"the position error decreases with higher values of K\"",
         "RMS ||q_err|| [mrad] for k = " + ", ".join(f"{kk:g}: {_interval(r, 1e3, '.2f')}" for kk, r in zip(k[order], rq)),
-        holds, "each larger k gives a smaller error for every seed (seed intervals disjoint)")
+        holds, "each larger k gives a smaller error for every seed, seed by seed (each seed a drawn plant: the claim must hold "
+        "on every one)")
 
 
-def exp1_velocity_unchanged(k, rms_qd, rms_qd_noise_free, rms_qd_noise_part) -> Verdict:
-    """K >= 0 only. rms_qd, rms_qd_noise_part: (len(k), seeds) [rad/s]; rms_qd_noise_free: (len(k),).
-    The noise-driven part is the RMS of the difference between a noisy run and its noise-free twin."""
+def exp1_velocity_unchanged(k, rms_q, rms_qd_measured, rms_qd, rms_qd_noise_free, rms_qd_noise_part) -> list[Verdict]:
+    """K >= 0 only; all (len(k), seeds): RMS ||q_err|| [rad], RMS ||qd_err|| with the controller's
+    measured velocity and with the true one [rad/s], the noise-free twin runs' true velocity error,
+    and the RMS of the difference between a noisy run and its noise-free twin (the noise-driven part).
+    An equivalence test with its margin declared before measuring (rules.EQUIVALENCE_SHARE): the
+    velocity error is unchanged if it changes over K by at most that share of the position error's
+    change, on a log scale; judged on the measured velocity (what the paper had: the robot's own
+    velocity signal) and on the true one (simulation only)."""
     k = np.asarray(k, float)
-    holds = rules.unchanged(rms_qd)
-    free = np.asarray(rms_qd_noise_free, float)
-    trend = "rises" if np.mean(rms_qd[-1]) > np.mean(rms_qd[0]) else "falls"
-    trend_free = "rises" if free[-1] > free[0] else "falls"
-    return Verdict(
-        "exp1.velocity_unchanged", "Exp. 1", "\"the velocity error remains unchanged\" as K rises (K >= 0)",
-        "RMS ||qd_err|| [mrad/s] with noise: " + ", ".join(f"k = {kk:g}: {_interval(r, 1e3)}" for kk, r in zip(k, rms_qd))
-        + f" ({trend} {np.mean(rms_qd[-1]) / np.mean(rms_qd[0]):.2f}x); noise-free: "
-        + ", ".join(f"{1e3 * v:.2f}" for v in free) + f" ({trend_free} {free[-1] / free[0]:.2f}x); noise-driven part: "
-        + ", ".join(_interval(r, 1e3) for r in rms_qd_noise_part),
-        holds, "unchanged = the seed intervals of all k >= 0 share a common value (differences within the run-to-run spread)",
-        "the velocity error has two parts: a deterministic one driven by the model mismatch, which falls as K rises, and "
-        "a part driven by the measurement noise, which the stiffer feedback amplifies and which rises with K")
+    rq, free, part = (np.asarray(x, float) for x in (rms_q, rms_qd_noise_free, rms_qd_noise_part))
+    q_forced = rules.log_change(rq)[0]
+    margin = rules.EQUIVALENCE_SHARE * q_forced
+    rule = (f"an equivalence test, margin declared before measuring: unchanged = the velocity error's largest change "
+            f"over K >= 0 that the seeds allow is at most {rules.EQUIVALENCE_SHARE:g} of the position error's change "
+            "that every seed shows (log scale); changed = even its smallest change exceeds that; between: inconclusive")
+    note = ("the velocity error has two parts: a deterministic one driven by the model mismatch, which falls as K rises, "
+            "and a part driven by the measurement noise, which the stiffer feedback amplifies and which rises with K; "
+            "noise-free: " + ", ".join(f"k = {kk:g}: {_interval(v, 1e3, '.2f')}" for kk, v in zip(k, free))
+            + " mrad/s; noise-driven part: " + ", ".join(_interval(v, 1e3) for v in part) + " mrad/s")
+    out = []
+    for key, values, which, paper in (("exp1.velocity_unchanged", rms_qd_measured, "the measured velocity (the paper's signal)", True),
+                                      ("exp1.velocity_unchanged.true", rms_qd, "the true velocity (simulation only)", True)):
+        v = np.asarray(values, float)
+        forced, allowed = rules.log_change(v)
+        mean = v.mean(axis=1)
+        out.append(judged(
+            key, "Exp. 1", f"\"the velocity error remains unchanged\" as K rises (K >= 0), {which}",
+            "RMS ||qd_err|| [mrad/s]: " + ", ".join(f"k = {kk:g}: {_interval(r, 1e3)}" for kk, r in zip(k, v))
+            + f" ({'rises' if mean[-1] > mean[0] else 'falls'} {mean[-1] / mean[0]:.2f}x); its change over K: "
+            f"x{math.exp(forced):.3f}-x{math.exp(allowed):.3f} against a margin of x{math.exp(margin):.3f} "
+            f"({rules.EQUIVALENCE_SHARE:g} of the position error's change x{math.exp(q_forced):.2f})",
+            rules.unchanged_next_to(v, rq), rule, note, paper_claim=paper))
+    return out
 
 
 def exp1_negative_k(k, rms_q, rms_qd, Omega: float) -> list[Verdict]:
@@ -102,8 +146,8 @@ def exp1_negative_k(k, rms_q, rms_qd, Omega: float) -> list[Verdict]:
     k = np.asarray(k, float)
     i0 = int(np.flatnonzero(k == 0)[0])
     neg = rules.negative_k(k, Omega)
-    rule_pos = "every seed of every negative k above every seed of SLC (seed intervals disjoint)"
-    rule_vel = "every seed of every negative k below every seed of SLC (seed intervals disjoint)"
+    rule_pos = "every negative k above SLC for every seed, seed by seed (each seed a drawn plant)"
+    rule_vel = "every negative k below SLC for every seed, seed by seed (each seed a drawn plant)"
     larger = rules.negative_k_larger(k, rms_q, Omega)
     smaller = rules.negative_k_smaller(k, rms_qd, Omega)
     return [
@@ -123,83 +167,110 @@ def exp1_stability(k, finished, per_period_q, per_period_qd, Omega: float, perio
     k = np.asarray(k, float)
     finished = np.asarray(finished, bool)
     seeds, periods = np.shape(per_period_q)[1:]
-    alarm = false_alarm_rate(seeds, periods)
     drift_q = [drifts(p) for p in per_period_q]
     drift_qd = [drifts(p) for p in per_period_qd]
-    rule = (f"drifts = the per-period RMS ({period:g} s periods) grows in every period beyond the seed spread "
-            f"({periods} periods, {seeds} seeds: false-alarm rate {alarm:.1e} for a bounded signal) and the growth "
-            "does not slow down (last increase >= half the first)")
     cert = np.flatnonzero(k > -Omega)
-    zero = np.flatnonzero(k <= -Omega)
-
-    def growth(p):  # per period, mean over seeds
-        m = np.mean(p, axis=0)
-        return (m[-1] / m[0]) ** (1 / max(len(m) - 1, 1))
-
-    out = [Verdict(
+    return [Verdict(
         "exp1.stable", "Exp. 1", "stable for every K > -H Omega (gamma > -1, eq. 26)",
         f"{int(finished[cert].sum())} of {finished[cert].size} runs finished; position error drifts in "
         f"{sum(drift_q[j] for j in cert)}, velocity error in {sum(drift_qd[j] for j in cert)} of {cert.size} parameterizations",
-        rules.certified_stable(k, finished, per_period_q, per_period_qd, Omega), rule)]
-    for j in zero:
+        rules.certified_stable(k, finished, per_period_q, per_period_qd, Omega), drift_rule(seeds, periods, period))]
+
+
+def drift_rule(seeds: int, periods: int, period: float, unit: str = "periods") -> str:
+    return (f"drifts = the RMS per {unit[:-1]} ({period:g} s) rises from every {unit[:-1]} to the next for every seed "
+            f"({periods} {unit}, {seeds} seeds: false-alarm rate {false_alarm_rate(seeds, periods):.1e} for a bounded "
+            "signal) and the growth does not slow down (last increase >= half the first)")
+
+
+def _growth(p) -> float:
+    """The mean per-period growth factor of a (seeds, periods) array."""
+    m = np.mean(p, axis=0)
+    return float((m[-1] / m[0]) ** (1 / max(len(m) - 1, 1)))
+
+
+def zero_stiffness(experiment: str, finished_exact, q_exact, qd_exact, finished_cad, q_cad, qd_cad, period: float,
+                   unit: str = "periods", scales=None, drifting=None, mismatch: float = math.nan,
+                   extra: str = "") -> list[Verdict]:
+    """One reading of K = -H Omega (zero stiffness, gamma = -1: V* of (23) decreases only
+    semidefinitely) for an experiment that runs it: the same boundedness rule (rules.bounded) on
+    the plant equal to the controller's model (finished (seeds,), per-period RMS ||q_err|| and
+    ||qd_err|| (seeds, periods)) and on the plant with the CAD gravity error. Without a persistent
+    torque the claim holds if position and velocity stay bounded; with the CAD gravity error only the
+    position is judged: a drift's velocity follows from the drift itself (H^-1 tau_d), so judging it
+    would count the drift twice. scales, drifting: the gravity-error sweep (the plant's gravity
+    between the model's, 0, and the CAD set's, 1) and whether each scale's position drifts;
+    mismatch: ||g_cad - g_model|| / ||g_model|| at the start."""
+    seeds, periods = np.shape(q_exact)
+    rule = drift_rule(seeds, periods, period, unit)
+    claim = "\"choosing K negative up to K = -H Omega yields a stable behavior\": the error at K = -H Omega stays bounded"
+    per = lambda p, unit_: ", ".join(f"{1e3 * v:.0f}" for v in np.mean(p, axis=0)) + f" ({unit_}, x{_growth(p):.2f} per {unit[:-1]})"
+    exact_ok = rules.bounded(finished_exact, q_exact) and rules.bounded(finished_exact, qd_exact)
+    out = [
+        Verdict(f"{experiment.lower().replace('. ', '')}.zero_stiffness.exact_model", experiment, claim + " (plant = the controller's model)",
+                f"RMS ||q_err|| per {unit[:-1]} (mean over seeds): {per(q_exact, 'mrad')}; ||qd_err||: {per(qd_exact, 'mrad/s')}; "
+                f"{int(np.sum(finished_exact))} of {np.size(finished_exact)} runs finished",
+                exact_ok, rule + "; position and velocity judged",
+                "friction, armature and noise kept; no persistent torque the model lacks"),
+        Verdict(f"{experiment.lower().replace('. ', '')}.zero_stiffness.cad_gravity", experiment,
+                claim + " (the plant's gravity from the CAD set)",
+                f"RMS ||q_err|| per {unit[:-1]} (mean over seeds): {per(q_cad, 'mrad')}; ||qd_err|| (reported, not judged): {per(qd_cad, 'mrad/s')}; "
+                f"{int(np.sum(finished_cad))} of {np.size(finished_cad)} runs finished{extra}",
+                rules.bounded(finished_cad, q_cad), rule + "; the position judged (the velocity of a drift follows from it)",
+                "at gamma = -1 nothing restores the position: the gravity-model error"
+                + (f" ({100 * mismatch:.1f} % at the start)" if math.isfinite(mismatch) else "")
+                + " is an unresisted torque that integrates into a drift"),
+    ]
+    if scales is not None:
+        below, first = rules.drift_onset(scales, drifting)
         out.append(Verdict(
-            "exp1.zero_stiffness_position", "Exp. 1", "\"choosing K negative up to K = -H Omega yields a stable behavior\": "
-            "the position error at K = -H Omega stays bounded",
-            "per-period RMS ||q_err|| [mrad]: " + ", ".join(f"{1e3 * v:.0f}" for v in np.mean(per_period_q[j], axis=0))
-            + f" (x{growth(per_period_q[j]):.2f} per period)",
-            rules.bounded(finished[j], per_period_q[j]), rule,
-            "at gamma = -1 V* of (23) decreases only semidefinitely: a constant disturbance (here the gravity-model "
-            "mismatch between the controller's model and the plant) integrates into a position drift"))
-        out.append(Verdict(
-            "exp1.zero_stiffness_velocity", "Exp. 1", "at K = -H Omega the velocity error stays bounded",
-            "per-period RMS ||qd_err|| [mrad/s]: " + ", ".join(f"{1e3 * v:.0f}" for v in np.mean(per_period_qd[j], axis=0))
-            + f" (x{growth(per_period_qd[j]):.2f} per period)",
-            rules.bounded(finished[j], per_period_qd[j]), rule,
-            "with a constant disturbance the drift velocity H^-1 tau_d would be bounded; the mismatch torque changes as "
-            "the arm drifts into other configurations"))
+            f"{experiment.lower().replace('. ', '')}.zero_stiffness.gravity_sweep", f"{experiment} (finding)",
+            "where the drift at zero stiffness begins: the plant's gravity error swept from none to the CAD set's",
+            ", ".join(f"scale {sc:g}: {'drifts' if d else 'bounded'}" for sc, d in zip(scales, drifting))
+            + ("; no scale drifts" if first is None else f"; the drift begins between {below:g} and {first:g} of the CAD "
+               "gravity error" if below is not None else f"; already the smallest scale {first:g} drifts"),
+            None, "reported, not judged: the same drift rule at every scale", paper_claim=False))
     return out
 
 
-def exp1_zero_stiffness_exact_model(per_period_q, period: float) -> Verdict:
-    """A finding: the zero-stiffness run on a plant equal to the controller's model."""
-    m = np.mean(np.atleast_2d(per_period_q), axis=0)
-    return Verdict(
-        "exp1.zero_stiffness_exact_model", "Exp. 1 (finding)", "zero stiffness without model mismatch",
-        f"K = -H Omega on a plant equal to the controller's model (friction and noise kept): per-period RMS ||q_err|| "
-        f"[mrad] " + ", ".join(f"{1e3 * v:.1f}" for v in m) + f" ({period:g} s periods)"
-        + ("; drifts" if drifts(per_period_q) else "; no drift beyond the seed spread"),
-        None, "reported, not judged", "the drift at zero stiffness is driven by the model mismatch", paper_claim=False)
-
-
-def exp1_delay(rms_qd: float, saturated_ticks: int, radius: float, delay_ticks: int) -> Verdict:
+def exp1_delay(rms_qd: float, saturated_ticks: int, radius: float, delay_ticks: int, plant: str = "rigid") -> Verdict:
+    if plant == "rigid":
+        model = "the zero-order-hold loop M_ii x'' = u per joint (the rigid plant's form)"
+        note = ("the real LWR closes a joint torque loop at 3 kHz behind elastic joints, which a rigid 1 kHz plant lacks; "
+                "how much of the difference is inertia and how much elasticity: stability.inertia_or_elasticity")
+    else:
+        model = "the lifted multirate loop (elastic joints, the 3 kHz torque loop, the velocity filter)"
+        note = "the elastic plant runs every experiment with this delay; this run repeats Exp. 1's K = 0"
     return Verdict(
         "exp1.delay", "Exp. 1 (sensitivity)", f"the paper's gains at 1 kHz with {delay_ticks} tick of measurement delay",
-        f"K = 0 with {delay_ticks} tick delay: RMS ||qd_err|| {rms_qd:.2f} rad/s, {saturated_ticks} saturated ticks; "
-        f"predicted zero-order-hold spectral radius on the worst joint {radius:.3f} (>= 1: unstable)",
-        None, "reported, not judged (tuning.sampled_data_margin predicts it)",
-        "the real LWR closes a joint torque loop at 3 kHz behind elastic joints, which a rigid 1 kHz plant lacks",
-        paper_claim=False)
+        f"K = 0 with {delay_ticks} tick delay on the {plant} plant: RMS ||qd_err|| {rms_qd:.2f} rad/s, {saturated_ticks} "
+        f"saturated ticks; predicted spectral radius of {model} on the worst joint {radius:.3f} (>= 1: unstable)",
+        None, "reported, not judged (tuning.sampled_data_margin predicts it)", note, paper_claim=False)
 
 
 # experiment 2 -----------------------------------------------------------------------
 
 
-def exp2_deflection_paper_way(labels, predicted, measured, ordinary) -> Verdict:
-    """The paper's Fig. 3d: the measured joint-2 error during the torques against
-    K_eff^-1 tau_ext. predicted: (controllers,) [rad]; measured: (controllers, seeds) mean
-    joint-2 error over the second half of the window; ordinary: (controllers, seeds) RMS
-    joint-2 error over the same phase one trajectory period later (no torques)."""
-    predicted, measured, ordinary = (np.asarray(x, float) for x in (predicted, measured, ordinary))
-    holds = rules.fits_within(predicted, measured, ordinary)
-    return Verdict(
+def exp2_deflection_paper_way(labels, predicted, measured, offset) -> Verdict:
+    """The paper's Fig. 3d: the measured joint-2 error during the torques against K_eff^-1
+    tau_ext. predicted: (controllers,) [rad]; measured: (controllers, seeds) the mean measured
+    joint-2 error (q_des - q_meas, the controller's own position signal) over the read window
+    (rules.read_window); offset: (controllers, seeds) the undisturbed twin run's mean measured
+    joint-2 error over the same window, what the trajectory alone gives there (the paper's
+    measurement contains it; only a simulation can subtract it)."""
+    predicted, measured, offset = (np.asarray(x, float) for x in (predicted, measured, offset))
+    decision = rules.fits_offset(measured, predicted, offset)
+    return judged(
         "exp2.deflection", "Exp. 2", "\"the measured joint deflections fit the stiffness parameterization\" "
         "(joint 2 during motion vs K_eff^-1 tau_ext, Fig. 3d)",
-        "; ".join(f"{l}: measured {_interval(m, 1e3, '.2f')} vs predicted {1e3 * p:.2f} mrad (ratio {_interval(m / p, 1, '.3f')}), "
-                  f"ordinary tracking error {_interval(o, 1e3, '.2f')} mrad"
-                  for l, p, m, o in zip(labels, predicted, measured, ordinary)),
-        holds, "fits = |measured - predicted| is no larger than the ordinary joint-2 tracking error at the same phase of "
-        "the trajectory one period later (which the measured error contains), for every seed",
-        "measured as the paper did: the joint-2 position error itself, no undisturbed twin run")
+        "; ".join(f"{l}: measured {_interval(m, 1e3, '.2f')} vs predicted {1e3 * p:.2f} mrad (as the paper read it: ratio "
+                  f"{_interval(m / p, 1, '.3f')}); the trajectory's own error there {_interval(o, 1e3, '.2f')} mrad; measured "
+                  f"minus it: ratio {_interval((m - o) / p, 1, '.4f')}"
+                  for l, p, m, o in zip(labels, predicted, measured, offset)),
+        decision, f"fits = |measured - the undisturbed twin's error over the same window - K_eff^-1 tau| <= "
+        f"{rules.FIT_MARGIN:g} |K_eff^-1 tau| (margin declared before measuring) for every seed; for none: does not fit; "
+        "seeds either side: inconclusive",
+        "the paper's measurement holds the trajectory's own tracking error at that phase, which the twin run removes")
 
 
 def exp2_superposition(labels, ratio, coriolis_share) -> Verdict:
@@ -227,8 +298,8 @@ def exp3_stable(k, finished, drift_after_release) -> Verdict:
         "exp3.stable", "Exp. 3", "\"the GTC is stable with all chosen gains\" (K = -H Omega, 0, 100 H) under a push",
         ", ".join(f"k = {kk:g}: {int(f.sum())}/{f.size} finished, {int(d.sum())} drifting" for kk, f, d in zip(k, finished, drift)),
         rules.stable_after_push(finished, drift),
-        "finished, and after the release the error does not grow by more than 3 noise standard deviations "
-        "(of the error before the push) from one half-second to the last")
+        f"finished, and after the release the error does not grow by more than {rules.NOISE_SIGMAS:g} noise standard "
+        "deviations (of the error before the push) from one half-second to the last (rules.grows_after_release)")
 
 
 def exp3_remaining(k, remaining, peak, Omega: float) -> Verdict:
@@ -253,34 +324,51 @@ def exp3_smaller_faster(k, peak, settle) -> list[Verdict]:
     return [
         Verdict("exp3.smaller", "Exp. 3", f"K = {k[ih]:g} H: \"the corresponding joint errors are smaller\" than with SLC",
                 f"peak ||q_err|| {_interval(peak[ih], 1e3, '.2f')} vs SLC {_interval(peak[i0], 1e3, '.2f')} mrad",
-                rules.stiffest_below_slc(k, peak), "every seed of K = 100 H below every seed of SLC"),
+                rules.stiffest_below_slc(k, peak), "K = 100 H below SLC for every seed, seed by seed (each seed a drawn plant)"),
         Verdict("exp3.faster", "Exp. 3", f"K = {k[ih]:g} H: the errors \"converge faster for the higher stiffness\"",
-                f"time from the release to 10 % of the peak: {_interval(settle[ih], 1, '.3f')} vs SLC {_interval(settle[i0], 1, '.3f')} s",
-                rules.stiffest_below_slc(k, settle), "every seed of K = 100 H below every seed of SLC"),
+                f"time from the release to {100 * rules.SETTLED:g} % of the peak: {_interval(settle[ih], 1, '.3f')} vs SLC {_interval(settle[i0], 1, '.3f')} s",
+                rules.stiffest_below_slc(k, settle), "K = 100 H below SLC for every seed, seed by seed (each seed a drawn plant)"),
     ]
 
 
-def exp3_stiffness(label: str, k, deflection, predicted, band, identity: bool) -> Verdict:
+def exp3_stiffness(label: str, k, deflection, predicted, band, identity: bool, tau=None, K_eff=None) -> Verdict:
     """The perceived stiffness K_eff = K + H Omega (K_eff > 0 only). deflection, predicted,
-    band: (len(k), seeds, nv): the static deflection at the end of the push [rad], K_eff^-1
-    tau_ext, and what the equations allow besides K_eff: Coulomb friction of the arm's
-    remaining motion K_eff^-1 tau_f, 3 noise standard deviations, and on a mismatched plant
-    the exact static equilibria with the plant's own gravity, and the residue of the slowest
-    (friction-damped) mode after the push has been full for a while."""
+    band: (len(k), seeds, nv) [rad]: the static deflection at the end of the push (on the
+    mismatched plant from the pose before the push), its prediction, and the band
+    rules.stiffness_band allows around it (friction K_eff^-1 tau_f, noise, the residue of the
+    slowest friction-damped mode). On plant = model (identity) the prediction is K_eff^-1
+    tau_ext, which the static equilibrium of (13)-(14) gives by construction: an implementation
+    check. On the mismatched plant it is the exact static equilibrium with the plant's own
+    gravity (experiments.static_equilibrium, K_eff q_err = g_model - g_plant + J^T F), which the
+    deflection must meet within the same band and nothing else. tau: (len(k), seeds, nv) the
+    external torque at the end of the push, K_eff: (len(k), nv); with them each pushed joint's
+    perceived stiffness tau / deflection is reported against K_eff."""
     k = np.asarray(k, float)
     d, p, b = (np.asarray(x, float) for x in (deflection, predicted, band))
     rel = np.linalg.norm(d - p, axis=2) / np.linalg.norm(p, axis=2)
-    plant = "plant = the controller's model" if identity else "mismatched plant"
-    extra = "" if identity else " + the difference the plant's gravity mismatch makes to the exact static equilibrium"
-    note = ("an identity check: on the controller's own model the static equilibrium of (13)-(14) is "
-            "K_eff q_err = tau_ext up to friction and noise" if identity else
-            "the plant's gravity differs from the controller's model: the deflection is measured from the pose before the push")
+    if identity:
+        plant, against = "plant = the controller's model", "K_eff^-1 tau"
+        note = ("an implementation check: on the controller's own model the static equilibrium of (13)-(14) is "
+                "K_eff q_err = tau_ext by construction, up to friction and noise")
+    else:
+        plant, against = "mismatched plant", "the exact static equilibrium"
+        note = ("the plant's gravity differs from the controller's model: the deflection is measured from the pose before "
+                "the push and judged against the exact static equilibrium with the plant's gravity")
+    text = ", ".join(f"k = {kk:g}: |deflection - {against}| / |{against}| {_interval(r, 100, '.1f')} %" for kk, r in zip(k, rel))
+    if tau is not None and K_eff is not None:
+        t, K = np.asarray(tau, float), np.asarray(K_eff, float)
+        parts = []
+        for i, kk in enumerate(k):
+            pushed = np.flatnonzero(np.abs(t[i]).max(axis=0) >= 0.1 * np.abs(t[i]).max())
+            parts.append(f"k = {kk:g}: " + ", ".join(
+                f"J{j + 1} {_interval(t[i, :, j] / d[i, :, j] / K[i, j], 1, '.3f')}" for j in pushed))
+        text += "; perceived stiffness tau / deflection over K_eff on the pushed joints: " + "; ".join(parts)
     return Verdict(
         f"exp3.stiffness.{label}", "Exp. 3", f"\"the theoretically resulting perceived stiffness\" K_eff = K + H Omega ({plant})",
-        ", ".join(f"k = {kk:g}: |deflection - K_eff^-1 tau| / |K_eff^-1 tau| {_interval(r, 100, '.1f')} %" for kk, r in zip(k, rel)),
-        rules.within_band(d, p, b), "every joint within K_eff^-1 tau_ext +- (friction K_eff^-1 tau_f + 3 noise std + the residue of the slowest "
-        "friction-damped mode of the linearized loop" + extra + "), every seed",
-        note)
+        text, rules.within_band(d, p, b),
+        f"every joint within {against} +- (friction K_eff^-1 tau_f + {rules.NOISE_SIGMAS:g} noise std + the residue of the "
+        "slowest friction-damped mode of the linearized loop, rules.stiffness_band), every seed",
+        note, identity=identity)
 
 
 def exp3_observer(k, error, unmodelled_error, allowed, friction, gain: float) -> Verdict:
@@ -303,44 +391,53 @@ def exp3_observer(k, error, unmodelled_error, allowed, friction, gain: float) ->
         "error against tau_ext is the friction of the still-moving arm", paper_claim=False)
 
 
-def exp3_sag(sag: float, gravity_mismatch: float) -> Verdict:
-    return Verdict(
-        "exp3.sag", "Exp. 3 (finding)", "zero stiffness needs an accurate gravity model",
-        f"on the mismatched plant (its gravity torque differs from the controller's model by {100 * gravity_mismatch:.1f} % "
-        f"at the pose) the arm sags {sag:.2f} rad in the run at K = -H Omega",
-        None, "reported, not judged", "with no restoring stiffness any model error is an unresisted torque", paper_claim=False)
-
-
 # theory --------------------------------------------------------------------------------
 
 
-def theory_decay(alpha: float, dts, rates, max_devs) -> Verdict:
+def theory_decay(alpha: float, dts, rates, max_devs, plant: str = "rigid") -> Verdict:
     """Eq. (30) at two control periods dts (dt, dt/2): fitted decay rates of V [1/s] and the
     max relative deviation from V(0) exp(-2 alpha t). A zero-order hold perturbs the rate to
     first order in dt, so the Richardson extrapolation 2 r(dt/2) - r(dt) estimates the
-    continuous-time rate, with the change r(dt/2) - r(dt) as its uncertainty."""
+    continuous-time rate, with the change r(dt/2) - r(dt) as its uncertainty. Eq. (30) assumes
+    the plant equals the controller's model: on the rigid plant (an ideal copy of the model) the
+    check holds by construction (an implementation check); on the elastic plant the premise
+    fails (the torque loop lags behind the command: the link is not the rigid arm the model
+    describes), so the rate is reported as a finding."""
     r1, r2 = rates
     extrapolated = 2 * r2 - r1
-    holds = rules.richardson_rate(alpha, rates, max_devs)
+    measured = (f"fitted rate {r1:.4f} (dt = {dts[0]:g} s), {r2:.4f} (dt = {dts[1]:g} s), extrapolated to dt -> 0: "
+                f"{extrapolated:.4f} vs 2 alpha = {2 * alpha:g} 1/s; max deviation from the exponential "
+                f"{100 * max_devs[0]:.3f} %, {100 * max_devs[1]:.3f} %")
+    claim = "H = alpha M, Omega = alpha I: V(t) = V(0) exp(-2 alpha t) (eq. 30)"
+    if plant != "rigid":
+        return Verdict(
+            "theory.decay", "Theory (finding)", claim + " on the elastic plant, whose link lags the command",
+            measured, None, "reported, not judged: eq. (30) needs the plant to equal the model, which the torque loop "
+            "breaks (the controller's model has armature B_theta, the link's low-frequency inertia)",
+            f"the rate is {100 * (1 - extrapolated / (2 * alpha)):.1f} % below 2 alpha: the shaped motor inertia and the "
+            "spring delay the torque the law asks for", paper_claim=False)
     return Verdict(
-        "theory.decay", "Theory", "H = alpha M, Omega = alpha I: V(t) = V(0) exp(-2 alpha t) (eq. 30)",
-        f"fitted rate {r1:.4f} (dt = {dts[0]:g} s), {r2:.4f} (dt = {dts[1]:g} s), extrapolated to dt -> 0: "
-        f"{extrapolated:.4f} vs 2 alpha = {2 * alpha:g} 1/s; max deviation from the exponential "
-        f"{100 * max_devs[0]:.3f} %, {100 * max_devs[1]:.3f} %",
-        holds, "the rate extrapolated to continuous time equals 2 alpha within the discretization effect "
-        "|r(dt/2) - r(dt)|, and the deviation shrinks with dt")
+        "theory.decay", "Theory", claim, measured,
+        rules.richardson_rate(alpha, rates, max_devs), "the rate extrapolated to continuous time equals 2 alpha within the "
+        "discretization effect |r(dt/2) - r(dt)|, and the deviation shrinks with dt",
+        "an implementation check: the plant is the controller's model, where (30) holds by construction", identity=True)
 
 
-def theory_gamma(gammas, deflection, predicted, tolerance) -> Verdict:
+def theory_gamma(gammas, deflection, predicted, tolerance, identity: bool = True) -> Verdict:
     """gamma > -1 under a constant torque: deflection, predicted, tolerance (len(gammas), nv)
-    [rad]; tolerance = |K_eff^-1 tau| exp(-lambda_slow t) (the slow pole's residue at the end)."""
+    [rad]; tolerance = |K_eff^-1 tau| exp(-lambda_slow t) (the slow pole's residue at the end).
+    identity: the plant is the controller's model (the rigid theory runs), where the static
+    equilibrium K_eff q_err = tau holds by construction; on the elastic plant it is a prediction
+    of the elastic physics (gtc.paper.elastic)."""
     d, p, tol = (np.asarray(x, float) for x in (deflection, predicted, tolerance))
     return Verdict(
         "theory.gamma", "Theory", "K = gamma H Omega is stable for gamma > -1 (eq. 26): under a constant torque the "
         "error settles at K_eff^-1 tau",
         ", ".join(f"gamma = {g:g}: max joint |deflection - K_eff^-1 tau| {np.max(np.abs(dd - pp)):.2e} rad "
                   f"(allowed {np.min(tt):.2e}, |K_eff^-1 tau| {np.linalg.norm(pp):.2e})" for g, dd, pp, tt in zip(gammas, d, p, tol)),
-        rules.within_band(d, p, tol), "every joint within the residue of the slowest pole of (13)-(14) at the end of the run")
+        rules.within_band(d, p, tol), "every joint within the residue of the slowest pole of (13)-(14) at the end of the run",
+        "an implementation check: plant = the controller's model" if identity else
+        "the elastic plant: the link's static deflection is K_eff^-1 tau (gtc.paper.elastic)", identity=identity)
 
 
 def theory_gamma_boundary(gamma: float, growth: float, linear_growth: float) -> Verdict:
@@ -409,7 +506,9 @@ def task_tracks(stiffness, finished, final_error, predicted, band) -> Verdict:
                   f"{_interval(norm(p), 1e3, '.2f')} mm, friction band {_interval(norm(bb), 1e3, '.2f')} mm"
                   for k, f, p, bb in zip(stiffness, fe, pr, b)),
         ok, "finished, and every component of the final flange error equals the static deflection of (34) under the "
-        "plant's model mismatch within the Coulomb-friction band, every seed", "Sec. 3.3 has no experiment", paper_claim=False)
+        "plant's model mismatch within the Coulomb-friction band, every seed",
+        "Sec. 3.3 has no experiment; an implementation check: the static deflection is computed from the same law "
+        "and the plant's own gravity", paper_claim=False, identity=True)
 
 
 def task_stiffer(stiffness, rms) -> Verdict:
@@ -418,7 +517,7 @@ def task_stiffer(stiffness, rms) -> Verdict:
     return Verdict(
         "task.stiffer", "Task space", "a stiffer task-space K_x gives a smaller end-effector error (as K in joint space)",
         "RMS flange error " + ", ".join(f"K_x = {np.asarray(stiffness)[i]:g}: {_interval(rms[i], 1e3, '.2f')} mm" for i in order),
-        rules.falls(stiffness, rms), "every seed of the stiffer K_x below every seed of the softer",
+        rules.falls(stiffness, rms), "the stiffer K_x below the softer for every seed, seed by seed (each seed a drawn plant)",
         "Sec. 3.3 has no experiment", paper_claim=False)
 
 
