@@ -91,6 +91,7 @@ class Stability:
     finished: np.ndarray  # (runs,) the simulated runs of those gains with the delay
     delay_ticks: int
     dt: float  # the control period [s]
+    joint_radius: Optional[np.ndarray] = None  # (cases, nv) spectral radius per joint (worst configuration)
 
     @property
     def rate(self) -> np.ndarray:
@@ -108,7 +109,7 @@ def stability(setup: ex.Setup, e1: Optional[ex.Exp1] = None, e3: Optional[ex.Exp
     ex._progress(progress, f"stability: the paper's gains with {DELAY_TICKS} tick of delay, {setup.label} plant")
     samples = (8 if setup.quick else 30) if samples is None else samples
     robot, Om = setup.controller_robot, setup.Omega
-    cases, radius, worst = [], [], []
+    cases, radius, worst, per_joint = [], [], [], []
     for name, H, ks, plant_robot in (("Exp. 1", setup.H_tracking, setup.k_values, setup.plant_robot),
                                      ("Exp. 3", setup.H_interaction, setup.exp3_k_values, setup.interaction_plant_robot)):
         for k in ks:
@@ -128,6 +129,7 @@ def stability(setup: ex.Setup, e1: Optional[ex.Exp1] = None, e3: Optional[ex.Exp
             cases.append(f"{name} k = {k:g}")
             radius.append(float(c.radius[j]))
             worst.append(robot.joint_names[j])
+            per_joint.append(np.array(c.radius, float))
     finished = []
     if setup.elastic is not None and setup.measurement.delay_ticks == DELAY_TICKS:
         if e1 is not None:
@@ -139,4 +141,4 @@ def stability(setup: ex.Setup, e1: Optional[ex.Exp1] = None, e3: Optional[ex.Exp
     elif e1 is not None:
         finished.append(bool(e1.delay_check["success"]))
     return Stability(setup.label, tuple(cases), np.array(radius), tuple(worst), np.array(finished, bool), DELAY_TICKS,
-                     setup.dt)
+                     setup.dt, np.array(per_joint).reshape(len(cases), robot.nv))

@@ -252,3 +252,25 @@ def every_law_certified_stable(k, finished, per_period_q, per_period_qd, Omega: 
     certified_stable(k, ...) for every law: the paper's stability range K > -H Omega (eq. 26),
     a drift judged on the measured spread (drifts)."""
     return all(certified_stable(k, f, pq, pqd, Omega) for f, pq, pqd in zip(finished, per_period_q, per_period_qd))
+
+
+# stability: inertia or elasticity (gtc.paper.stability, issue 25 item 6) -------------------------
+
+
+def inertia_decides(rigid_invented, rigid_shaped, runs_stable, elastic_radius, rigid_at_shaped) -> bool:
+    """Whether the arm's inertia, not its elasticity, makes the paper's gains stable with the delay.
+    Radii are the sampled loop's spectral radius on the worst joint (< 1 decays; the threshold 1 is
+    the theory of linear discrete loops): rigid_invented, rigid_shaped (cases,) the rigid plant with
+    the invented armature and with armature B_theta; runs_stable (runs,) the delayed simulated runs on
+    the latter that finished without a torque at its limit; elastic_radius (ratios, stiffnesses,
+    cases) the elastic plant over B_theta x K_J; rigid_at_shaped (ratios, cases) the rigid plant with
+    armature = each B_theta. Inertia: the rigid plant with armature B_theta is stable (every radius
+    < 1, every run stable), it is stable wherever the elastic plant is (at every B_theta and K_J
+    where every elastic radius is < 1, every rigid radius with that armature is too: the springs
+    stabilize nothing), and the rigid plant with the invented armature is not stable (the answer
+    changes with the armature alone)."""
+    ea, ra = np.asarray(elastic_radius, float), np.asarray(rigid_at_shaped, float)
+    elastic_ok = (ea < 1.0).all(axis=-1)  # (ratios, stiffnesses)
+    rigid_ok = (ra < 1.0).all(axis=-1)  # (ratios,)
+    return bool((np.asarray(rigid_shaped, float) < 1.0).all() and np.asarray(runs_stable, bool).all()
+                and not (elastic_ok & ~rigid_ok[:, None]).any() and (np.asarray(rigid_invented, float) >= 1.0).any())

@@ -424,3 +424,63 @@ def task_stiffer(stiffness, rms) -> Verdict:
 
 def table(verdicts: Sequence[Verdict]) -> list[dict]:
     return [v.to_dict() for v in verdicts]
+
+
+# stability: inertia or elasticity --------------------------------------------------------
+
+
+def stability_inertia_or_elasticity(cases, rigid_invented, rigid_shaped, runs_stable, shaped_ratios, stiffnesses,
+                                    elastic_radius, rigid_at_shaped, threshold_armature, shaped_inertia, joint_names,
+                                    delay_ticks: int, invented_armature=None) -> Verdict:
+    """Which of inertia and elasticity makes the paper's gains stable at 1 kHz with delay_ticks of
+    delay (gtc.paper.stability). Radii: spectral radius on the worst joint; rigid_invented,
+    rigid_shaped (cases,): the rigid plant with the invented armature and with armature B_theta;
+    runs_stable (runs,): the delayed Exp. 1 runs on the latter that finished without a torque at its
+    limit; elastic_radius (ratios, stiffnesses, cases): the elastic plant over B_theta = ratio B x
+    K_J [Nm/rad]; rigid_at_shaped (ratios, cases): the rigid plant with armature = that B_theta;
+    threshold_armature, shaped_inertia, invented_armature (nv,) [kg m^2]: per joint the smallest
+    stable armature on the path from the invented set to B (the invented value itself where that
+    is already stable), B_theta and the invented armature."""
+    ri, rs = np.asarray(rigid_invented, float), np.asarray(rigid_shaped, float)
+    ea, ra = np.asarray(elastic_radius, float), np.asarray(rigid_at_shaped, float)
+    runs_stable = np.asarray(runs_stable, bool)
+    holds = rules.inertia_decides(ri, rs, runs_stable, ea, ra)
+    elastic_ok, rigid_ok = (ea < 1.0).all(axis=-1), (ra < 1.0).all(axis=-1)
+    if holds:
+        answer = ("inertia: the rigid plant with armature B_theta is stable wherever the elastic plant is, and the rigid "
+                  "plant with the invented armature is not")
+    elif (elastic_ok & ~rigid_ok[:, None]).any():
+        answer = ("elasticity (the springs and the torque loop): the elastic plant is stable where the rigid plant with "
+                  "armature B_theta is not")
+    elif not (ri >= 1.0).any():
+        answer = "neither: the rigid plant with the invented armature is already stable"
+    else:
+        answer = "inertia alone does not make the gains stable: the rigid plant with armature B_theta is not stable"
+    # where the springs destabilize (elastic unstable, the rigid plant with that armature stable)
+    worse = [f"B_theta = {shaped_ratios[a]:g} B, K_J = {stiffnesses[b]:g} ({cases[int(np.argmax(ea[a, b]))]}: "
+             f"{ea[a, b].max():.5f})" for a, b in zip(*np.nonzero(~elastic_ok & rigid_ok[:, None]))]
+    inv = np.full(len(joint_names), np.nan) if invented_armature is None else np.asarray(invented_armature, float)
+    thr = [f"{n} {'<= ' if a == i else ''}{a:.3g} (B_theta {b:.3g})"
+           for n, a, b, i in zip(joint_names, threshold_armature, shaped_inertia, inv)]
+    measured = (
+        f"{answer}. Largest radius over {ri.size} gain sets: rigid, invented armature {ri.max():.5f}; rigid, armature "
+        f"B_theta {rs.max():.5f}, {int(runs_stable.sum())} of {runs_stable.size} delayed Exp. 1 runs stable (finished, no "
+        "torque at its limit); per gain set (invented / B_theta): "
+        + ", ".join(f"{c}: {a:.4f} / {b:.4f}" for c, a, b in zip(cases, ri, rs))
+        + ". Elastic plant, largest radius per B_theta / B and K_J [Nm/rad] (rigid with armature B_theta): "
+        + "; ".join(f"{r:g} B: " + ", ".join(f"{K:g}: {x:.5f}" for K, x in zip(stiffnesses, row)) + f" ({rr:.5f})"
+                    for r, row, rr in zip(shaped_ratios, ea.max(axis=-1), ra.max(axis=-1)))
+        + ". The springs destabilize at " + ("; ".join(worse) if worse else "no grid point")
+        + ". Smallest stable armature on the path from the invented set to B [kg m^2]: " + ", ".join(thr))
+    return Verdict(
+        "stability.inertia_or_elasticity", "Stability (elastic)",
+        f"the paper's gains are stable at 1 kHz with {delay_ticks} tick of delay because of the inertia behind the "
+        "torque loop (B_theta), not the elasticity",
+        measured, holds,
+        "inertia = the rigid plant with armature B_theta is stable (every radius < 1, every delayed run finished with "
+        "no torque at its limit), at every B_theta and K_J of the documented ranges where the elastic plant is stable "
+        "the rigid plant with that armature is too, and the rigid plant with the invented armature is not stable "
+        "(threshold 1: the sampled loop's spectral radius)",
+        "the torque loop's damping D is redesigned at every B_theta and K_J (damping ratio 0.7, "
+        "gtc.models.lwr4plus_elastic); the rigid analysis has the true delayed velocity, the elastic one the "
+        "filtered-difference velocity and the motor friction", paper_claim=False)
