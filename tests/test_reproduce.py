@@ -51,7 +51,7 @@ EXPECTED = {
     "adapt.sweep_velocity_unchanged": "does not hold",
     "adapt.sweep_position_lower": "holds",
     "adapt.sweep_velocity_lower": "does not hold",
-    "stability.paper_gains": "does not hold",
+    "stability.paper_gains": "finding",  # the rigid plant's answer is about its assumed armature (issue 25 item 6)
 }
 
 # the same on the elastic plant (gtc.paper.elastic: one tick of delay, no armature, the joint
@@ -62,6 +62,7 @@ EXPECTED_ELASTIC = {k: v for k, v in EXPECTED.items() if not k.startswith(("task
     "stability.paper_gains": "holds",
     "exp3.stiffness.motor_side": "holds",
     "velocity.claim": "does not hold",  # the velocity study (gtc.paper.velocity): none of its variants
+    "stability.inertia_or_elasticity": "holds",  # gtc.paper.stability: inertia, not elasticity
 }
 
 

@@ -399,7 +399,7 @@ def test_paper_gains_stable_needs_every_radius_below_one_and_every_run_finished(
     ok = v.stability_paper_gains("elastic", cases, [0.99, 1.0 - EPS, 0.5], [True, True], 1)
     assert status(ok) == "holds" and "1.00000 (Exp. 1 k = 100)" in ok.measured
     assert status(v.stability_paper_gains("elastic", cases, [0.99, 1.0, 0.5], [True, True], 1)) == "does not hold"
-    assert status(v.stability_paper_gains("rigid", cases, [0.99, 0.9, 0.5], [True, False], 1)) == "does not hold"
+    assert status(v.stability_paper_gains("elastic", cases, [0.99, 0.9, 0.5], [True, False], 1)) == "does not hold"
     assert "0 of 1 simulated runs" in v.stability_paper_gains("rigid", cases, [8.7, 8.5, 3.6], [False], 1).measured
 
 

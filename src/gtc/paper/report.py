@@ -388,19 +388,62 @@ def _section_velocity(st, verdict, out: Path):
             fig_velocity(st, out), table, ())
 
 
-def _section_stability(stabilities) -> tuple:
-    """The paper's gains at 1 kHz with one tick of delay: the spectral radius per gain set and plant."""
-    cases = stabilities[0].cases
-    # ln(radius) / dt: the slowest mode's decay rate (a radius near 1 can be a slow tracking mode, not a sampling limit)
-    rows = [(c, *(f"{s.radius[i]:.5f} ({s.worst_joint[i]}), rate {s.rate[i]:+.2f} 1/s" for s in stabilities))
-            for i, c in enumerate(cases)]
+def fig_stability(study, out: Path) -> list[str]:
+    """The worst radius over the paper's gain sets against the armature (rigid plant, along the path
+    from the invented set to B, the first joint's value on the axis) and, at each B_theta, the rigid
+    plant with that armature and the elastic plant at every K_J (gtc.paper.stability)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    ax.semilogx(study.path_armature[:, 0], study.path_worst, "o-", color="k", label="rigid plant, armature path")
+    bt = np.asarray(study.shaped_ratios) * study.motor_inertia[0]
+    ax.semilogx(bt, study.rigid_at_shaped.max(axis=-1), "s", color="C0", ms=9, mfc="none", label="rigid, armature = B_theta")
+    for j, K in enumerate(study.stiffnesses):
+        ax.semilogx(bt, study.elastic_worst[:, j], "x", color=f"C{j + 1}", ms=8, label=f"elastic, K_J = {K:g} Nm/rad")
+    ax.axhline(1.0, color="r", lw=1)
+    ax.axvline(study.invented_armature[0], color="gray", ls=":", label="invented armature")
+    ax.set(title=f"The paper's gains at {1 / study.dt:g} Hz with {study.delay_ticks} tick of delay: worst radius (< 1 decays)",
+           xlabel=f"joint {study.joint_names[0]}'s armature (rigid) or B_theta (elastic) [kg m^2]; every joint moves "
+           "along ARMATURE^(1-t) B^t, B_theta = ratio B", ylabel="spectral radius")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small")
+    _save(fig, out / "stability_study.png")
+    return ["stability_study.png"]
+
+
+def _section_stability(stabilities, study=None, verdict=None, out: Optional[Path] = None) -> tuple:
+    """The paper's gains at 1 kHz with one tick of delay: the spectral radius per gain set and plant, each
+    plant's column under its own case labels (rows joined on the label); with the study of
+    gtc.paper.stability (figure and raw arrays into out) its answer and numbers."""
+    labels = list(dict.fromkeys(c for s in stabilities for c in s.cases))
+
+    def cell(s, c):  # this plant's own value for the label, or nothing
+        if c not in s.cases:
+            return "-"
+        i = s.cases.index(c)
+        # ln(radius) / dt: the slowest mode's decay rate (a radius near 1 can be a slow tracking mode, not a sampling limit)
+        return f"{c}: {s.radius[i]:.5f} ({s.worst_joint[i]}), rate {s.rate[i]:+.2f} 1/s"
+
+    rows = [(c, *(cell(s, c) for s in stabilities)) for c in labels]
     rows.append(("simulated runs with the delay that finished",
                  *(f"{int(s.finished.sum())} of {s.finished.size}" for s in stabilities)))
     table = ("<p>Are the paper's exact gains stable at 1 kHz with one tick of measurement delay? The spectral radius of the "
              "sampled loop on the worst joint, worst case over sampled configurations (rigid: tuning.sampled_data_margin; "
              "elastic: the lifted multirate loop with the 3 kHz torque loop, tuning.elastic_sampled_data_margin); < 1 "
-             "decays.</p>" + _table_html(rows, ["gain set (K = k H)"] + [f"{s.plant} plant: radius (joint)" for s in stabilities]))
-    return ("Stability: the paper's gains at 1 kHz with one tick of delay", [], table)
+             "decays. Each plant's cell names its own gain set. The rigid plant's armature is an assumption.</p>"
+             + _table_html(rows, ["gain set (K = k H)"] + [f"{s.plant} plant: gain set: radius (joint)" for s in stabilities]))
+    figs = []
+    if study is not None:
+        from . import stability
+
+        if verdict is not None:
+            table += f"<p><b>Inertia or elasticity? {html.escape(verdict.measured.split('. ')[0])}</b></p>"
+        table += ("<p>gtc.paper.stability: the rigid plant with armature B_theta and along the path from the invented "
+                  "armature to B, the elastic plant over B_theta x K_J (torque damping redesigned for damping ratio 0.7 "
+                  "at every point).</p><pre>" + html.escape("\n".join(stability.lines(study))) + "</pre>")
+        if out is not None:
+            figs = fig_stability(study, out)
+            np.savez(out / "stability_study.npz", **stability.arrays(study))
+    return ("Stability: the paper's gains at 1 kHz with one tick of delay", figs, table)
 
 
 def _section_task(ts: ex.TaskSpace, out: Path):
@@ -476,8 +519,14 @@ def _run(tmp: Path, only, quick: bool, progress, plants=("rigid",)) -> dict:
     columns = {"rigid": verdicts} if "rigid" in plants else {}
     if elastic is not None:
         stab = [x for x in (st, elastic["stability"]) if x is not None]
+        study = None
+        if elastic["stability"] is not None:  # inertia or elasticity? (gtc.paper.stability, issue 25 item 6)
+            from . import stability
+
+            study = stability.study(quick=quick, progress=progress)
+            elastic["verdicts"].append(stability.verdict(study))
         if stab:
-            figures.append(_section_stability(stab))
+            figures.append(_section_stability(stab, study, elastic["verdicts"][-1] if study else None, tmp))
         figures += elastic["figures"]
         columns["elastic"] = elastic["verdicts"]
         (tmp / "verdicts_elastic.json").write_text(json.dumps([v.to_dict() for v in elastic["verdicts"]], indent=2))

@@ -361,18 +361,32 @@ def stability_paper_gains(plant: str, cases, radius, finished, delay_ticks: int)
     """The paper ran its gains on the real LWR at 1 kHz. cases: labels of the gain sets (gamma > -1
     only: K = -H Omega is marginal by design); radius: (cases,) the sampled-data analysis's spectral
     radius on the worst joint (tuning.sampled_data_margin, the plant's own form) with delay_ticks;
-    finished: (runs,) the simulated runs of those gains with that delay."""
+    finished: (runs,) the simulated runs of those gains with that delay. On the elastic plant a
+    verdict (rules.stable_sampled); on the rigid plant a finding (holds=None): its answer is about
+    the armature it assumes (gtc.paper.experiments.ARMATURE, no public value), not about the paper
+    (gtc.paper.stability: with armature B_theta the rigid plant is stable)."""
     radius, finished = np.asarray(radius, float), np.asarray(finished, bool)
     j = int(np.argmax(radius))
+    rigid = plant == "rigid"
+    measured = (f"{plant} plant: largest spectral radius {radius[j]:.5f} ({cases[j]}), smallest {radius.min():.5f}, over "
+                f"{radius.size} gain sets; {int(finished.sum())} of {finished.size} simulated runs with the delay finished")
+    rule = ("stable = every gain set's lifted sampled-data loop has spectral radius < 1 on every joint (worst case over "
+            "sampled configurations) and every simulated run finished")
+    if rigid:
+        stable = rules.stable_sampled(radius, finished)
+        return Verdict(
+            "stability.paper_gains", "Stability (finding)", f"the paper's exact gains (Exps. 1 and 3) at 1 kHz with "
+            f"{delay_ticks} tick of measurement delay on the rigid plant with an assumed armature",
+            measured + f": {'stable' if stable else 'not stable'} with the invented armature (an assumption: no public "
+            "value)", None, "reported, not judged: " + rule,
+            "a finding about the assumed armature, not a verdict on the paper: the rigid plant has no torque loop, and its "
+            "answer changes with the armature alone (stability.inertia_or_elasticity)", paper_claim=False)
     return Verdict(
         "stability.paper_gains", "Stability", f"the paper's exact gains (Exps. 1 and 3) are stable at 1 kHz with "
         f"{delay_ticks} tick of measurement delay (the paper ran them on the LWR)",
-        f"{plant} plant: largest spectral radius {radius[j]:.5f} ({cases[j]}), smallest {radius.min():.5f}, over "
-        f"{radius.size} gain sets; {int(finished.sum())} of {finished.size} simulated runs with the delay finished",
-        rules.stable_sampled(radius, finished), "stable = every gain set's lifted sampled-data loop has spectral radius "
-        "< 1 on every joint (worst case over sampled configurations) and every simulated run finished",
-        "the rigid plant has the invented armature and no torque loop; the elastic plant the LWR's springs, rotor "
-        "inertia and joint torque loop at 3 kHz (tuning.elastic_sampled_data_margin)", paper_claim=False)
+        measured, rules.stable_sampled(radius, finished), rule,
+        "the elastic plant has the LWR's springs, rotor inertia and joint torque loop at 3 kHz "
+        "(tuning.elastic_sampled_data_margin)", paper_claim=False)
 
 
 def exp3_motor_side(k, deflection, predicted, band, series) -> Verdict:
