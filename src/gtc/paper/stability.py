@@ -243,8 +243,8 @@ def lines(s: StabilityStudy) -> list[str]:
     out.append("armature path ARMATURE^(1-t) B^t: t, worst radius over the gain sets")
     out += [f"  t = {t:.2f}: {w:.5f}  (armature " + ", ".join(f"{x:.3g}" for x in a) + ")"
             for t, w, a in zip(s.path_t, s.path_worst, s.path_armature)]
-    out.append("smallest stable armature on the path per joint [kg m^2] (<=: the invented value is stable; B_theta "
-               "beside it): " + ", ".join(f"{n} {'<= ' if a == i else ''}{a:.3g} ({bt:.3g})" for n, a, bt, i in
+    out.append("per joint the smallest armature on the path with every radius < 1 [kg m^2] (<=: already at the "
+               "invented value; B_theta beside it): " + ", ".join(f"{n} {'<= ' if a == i else ''}{a:.3g} ({bt:.3g})" for n, a, bt, i in
                                         zip(s.joint_names, s.threshold_armature, s.shaped_inertia, s.invented_armature)))
     out.append("elastic plant, worst radius over the gain sets; the rigid plant with armature = B_theta in the last column")
     out.append(f"{'B_theta / B':<12}" + "".join(f"{'K_J = ' + format(K, 'g'):>14}" for K in s.stiffnesses) + f"{'rigid':>10}")
