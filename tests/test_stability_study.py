@@ -28,11 +28,24 @@ CASES = ("Exp. 1 k = 0", "Exp. 1 k = 100")
 
 def _planted(**changes):
     """Inertia decides: the invented armature unstable, B_theta stable, its runs stable, the
-    elastic plant (2 B_theta x 2 K_J) stable exactly where the rigid plant with that armature is."""
+    elastic plant (2 B_theta x 3 K_J, 2 gain sets) stable exactly where the rigid plant with that
+    armature is."""
     d = dict(rigid_invented=[1.0, 0.9], rigid_shaped=[1.0 - EPS, 0.99], runs_stable=[True, True],
-             elastic_radius=[[[0.99, 0.98], [0.99, 0.98]], [[0.99, 0.98], [0.99, 0.97]]],
-             rigid_at_shaped=[[0.99, 0.98], [0.99, 0.98]])
+             elastic_radius=np.full((2, 3, 2), 0.99), rigid_at_shaped=np.full((2, 2), 0.98))
     return d | changes
+
+
+def _grid(value, ratio, stiffness, case=0):
+    """The planted elastic grid with one radius changed."""
+    g = np.full((2, 3, 2), 0.99)
+    g[ratio, stiffness, case] = value
+    return g
+
+
+def _rigid_at(value, ratio, case=1):
+    r = np.full((2, 2), 0.98)
+    r[ratio, case] = value
+    return r
 
 
 def test_inertia_decides_on_planted_data_either_side():
@@ -43,18 +56,22 @@ def test_inertia_decides_on_planted_data_either_side():
     assert not rules.inertia_decides(**_planted(rigid_shaped=[1.0, 0.99]))
     assert not rules.inertia_decides(**_planted(runs_stable=[True, False]))
     # the elastic plant stable where the rigid plant with that armature is not: the springs stabilize
-    assert not rules.inertia_decides(**_planted(rigid_at_shaped=[[0.99, 0.98], [1.0, 0.98]]))
+    assert not rules.inertia_decides(**_planted(rigid_at_shaped=_rigid_at(1.0, 1)))
+    assert rules.inertia_decides(**_planted(rigid_at_shaped=_rigid_at(1.0 - EPS, 1)))
+    # ... unless the elastic plant is unstable there too, at every K_J (radius 1 is not stable)
+    soft = np.full((2, 3, 2), 0.99)
+    soft[1, :, 0] = 1.0
+    assert rules.inertia_decides(**_planted(rigid_at_shaped=_rigid_at(1.0, 1), elastic_radius=soft))
+    soft[1, 2, 0] = 1.0 - EPS  # one K_J stable at that B_theta: there the springs stabilize
+    assert not rules.inertia_decides(**_planted(rigid_at_shaped=_rigid_at(1.0, 1), elastic_radius=soft))
     # the springs destabilizing (elastic unstable where the rigid plant is stable) is not elasticity stabilizing
-    assert rules.inertia_decides(**_planted(elastic_radius=[[[0.99, 1.0], [0.99, 0.98]], [[0.99, 0.98], [0.99, 0.97]]]))
-    # both unstable at one B_theta: no contradiction either
-    assert rules.inertia_decides(**_planted(elastic_radius=[[[0.99, 0.98], [0.99, 0.98]], [[1.2, 0.98], [1.1, 0.97]]],
-                                            rigid_at_shaped=[[0.99, 0.98], [1.0 + EPS, 0.98]]))
+    assert rules.inertia_decides(**_planted(elastic_radius=_grid(1.5, 0, 1, case=1)))
 
 
 def _verdict(**changes):
     d = _planted(**changes)
     return v.stability_inertia_or_elasticity(CASES, d["rigid_invented"], d["rigid_shaped"], d["runs_stable"], (0.1, 1.0),
-                                             (1e4, 2e4), d["elastic_radius"], d["rigid_at_shaped"], [0.03, 0.05],
+                                             (1e4, 1.5e4, 2e4), d["elastic_radius"], d["rigid_at_shaped"], [0.03, 0.05],
                                              [0.8, 0.3], ("a1", "a2"), 1, invented_armature=[0.05, 0.05])
 
 
@@ -62,13 +79,13 @@ def test_inertia_or_elasticity_verdict_names_the_answer_and_the_numbers():
     ok = _verdict()
     assert ok.status == "holds" and ok.key == "stability.inertia_or_elasticity" and ok.paper_claim is False
     assert ok.measured.startswith("inertia:")
-    assert "Exp. 1 k = 100: 0.9000 / 0.9900" in ok.measured and "0.1 B: 10000: 0.99000, 20000: 0.99000 (0.99000)" in ok.measured
+    assert "Exp. 1 k = 100: 0.9000 / 0.9900" in ok.measured and "0.1 B: 10000: 0.99000, 15000: 0.99000, 20000: 0.99000 (0.98000)" in ok.measured
     assert "a1 0.03 (B_theta 0.8), a2 <= 0.05 (B_theta 0.3)" in ok.measured and "destabilize at no grid point" in ok.measured
-    el_ = _verdict(rigid_at_shaped=[[0.99, 0.98], [1.0, 0.98]])
+    el_ = _verdict(rigid_at_shaped=_rigid_at(1.0, 1))
     assert el_.status == "does not hold" and el_.measured.startswith("elasticity")
     neither = _verdict(rigid_invented=[0.99, 0.9])
     assert neither.status == "does not hold" and neither.measured.startswith("neither")
-    worse = _verdict(elastic_radius=[[[0.99, 0.98], [0.99, 1.5]], [[0.99, 0.98], [0.99, 0.97]]])
+    worse = _verdict(elastic_radius=_grid(1.5, 0, 2, case=1))
     assert worse.status == "holds" and "destabilize at B_theta = 0.1 B, K_J = 20000 (Exp. 1 k = 100: 1.50000)" in worse.measured
 
 

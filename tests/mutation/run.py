@@ -1,8 +1,8 @@
 """make mutation: cosmic-ray against the verdict rules (gtc.paper.rules).
 
 Every mutant of the installed rules module (operators, comparisons, numbers,
-boolean logic) is run against tests/test_verdicts.py and
-tests/test_adaptation_verdicts.py; a mutant the tests do not
+boolean logic) is run against tests/test_verdicts.py,
+tests/test_adaptation_verdicts.py and tests/test_stability_study.py; a mutant the tests do not
 fail "survives". Prints the score and the survivors and fails below
 --min-score (default 0.9). The installed module is restored afterwards, even
 on error or Ctrl-C.
@@ -41,8 +41,9 @@ def main() -> int:
     backup = Path(tempfile.mkdtemp(prefix="gtc-mutation-")) / "rules.py"
     shutil.copy2(installed, backup)
     work = backup.parent
-    # the rules' tests: the paper's verdicts and the adaptation section's
-    tests = " ".join(str(ROOT / "tests" / t) for t in ("test_verdicts.py", "test_adaptation_verdicts.py"))
+    # the rules' tests: the paper's verdicts, the adaptation section's and the stability study's
+    tests = " ".join(str(ROOT / "tests" / t) for t in ("test_verdicts.py", "test_adaptation_verdicts.py",
+                                                       "test_stability_study.py"))
     config = work / "cosmic-ray.toml"
     config.write_text(
         "[cosmic-ray]\n"
