@@ -52,7 +52,7 @@ def main(argv=None) -> int:
 
     # the simulator on the elastic setup, against the study's radii there
     setup = el.elastic_setup(quick=args.quick)
-    i, j = study.shaped_ratios.index(0.25), study.stiffnesses.index(1.5e4)  # the documented joints
+    i, j = study.documented  # the grid point of the elastic setup's joints
     radius = dict(zip(study.cases, study.elastic_radius[i, j]))
     duration = 5.0 if args.quick else 10.0
     traj = dataclasses.replace(setup.trajectory, duration=duration)

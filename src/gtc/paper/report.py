@@ -526,7 +526,7 @@ def _run(tmp: Path, only, quick: bool, progress, plants=("rigid",)) -> dict:
             study = stability.study(quick=quick, progress=progress)
             elastic["verdicts"].append(stability.verdict(study))
         if stab:
-            figures.append(_section_stability(stab, study, elastic["verdicts"][-1] if study else None, tmp))
+            figures.append(_section_stability(stab, study, elastic["verdicts"][-1] if study is not None else None, tmp))
         figures += elastic["figures"]
         columns["elastic"] = elastic["verdicts"]
         (tmp / "verdicts_elastic.json").write_text(json.dumps([v.to_dict() for v in elastic["verdicts"]], indent=2))

@@ -30,7 +30,9 @@ K_J, and a torque loop that makes the motor look like B_theta = B / 4 (about
 
 quick=True uses the quick setups (their trajectory, 8 instead of 30 sampled
 configurations, fewer points on the path). The rigid analysis models each joint
-as M_ii x'' = u with the true delayed velocity; the elastic one adds the springs,
+as M_ii x'' = u with the true delayed velocity and the plant's M_ii in the
+velocity gain H + M Omega (the controller's model has no armature: the simulated
+runs carry that difference); the elastic one adds the springs,
 the 3 kHz torque loop, the motor friction and the filtered-difference velocity
 (tuning.elastic_sampled_data_margin). The simulated runs have all of the rigid
 plant's friction, noise, velocity filter and torque limits.
@@ -53,8 +55,8 @@ from . import verdicts
 from ..models import lwr4plus_elastic as lwr
 from ..simulation.scenario import Scenario, simulate
 
-SHAPED_RATIOS = (0.1, 0.25, 1.0)  # B_theta / B: the documented range and its value
-STIFFNESSES = (1e4, 1.5e4, 2e4)  # K_J [Nm/rad]: the paper's "around 10k to 20k"
+SHAPED_RATIOS = (0.1, lwr.SHAPED_RATIO, 1.0)  # B_theta / B: the documented range 0.1 B .. B and its value 0.25
+STIFFNESSES = (1e4, lwr.STIFFNESS[0], 2e4)  # K_J [Nm/rad]: the paper's "around 10k to 20k" and the value 1.5e4
 PATH_POINTS = 5  # points t of the armature path (quick: 3)
 BISECTION_STEPS = 12  # the threshold on the path to 2^-12 in t
 
@@ -86,13 +88,21 @@ class StabilityStudy:
     path_t: np.ndarray  # (points,)
     path_armature: np.ndarray  # (points, nv) [kg m^2]
     path_radius: np.ndarray  # (points, cases)
-    threshold_armature: np.ndarray  # (nv,) per joint the smallest stable armature on the path [kg m^2]; nan: none
+    # (nv,) per joint the smallest armature on the path with every radius < 1 there [kg m^2]: the invented
+    # value where that is already stable, nan where not even B is
+    threshold_armature: np.ndarray
     # (c) the grid
     shaped_ratios: tuple  # B_theta / B
     stiffnesses: tuple  # K_J [Nm/rad]
     elastic_radius: np.ndarray  # (ratios, stiffnesses, cases)
     rigid_at_shaped: np.ndarray  # (ratios, cases): the rigid plant with armature = that B_theta
     elapsed: float  # [s]
+
+    @property
+    def documented(self) -> tuple:
+        """(i, j): the grid point of the documented joints (B_theta = 0.25 B, K_J = 1.5e4 Nm/rad,
+        gtc.models.lwr4plus_elastic), the elastic plant of gtc.paper.elastic.elastic_setup."""
+        return list(self.shaped_ratios).index(lwr.SHAPED_RATIO), list(self.stiffnesses).index(lwr.STIFFNESS[0])
 
     @property
     def elastic_worst(self) -> np.ndarray:
@@ -230,8 +240,7 @@ def lines(s: StabilityStudy) -> list[str]:
     out = [f"the paper's gains at {1 / s.dt:g} Hz with {s.delay_ticks} tick of delay: spectral radius on the worst joint "
            f"(< 1 decays), worst of {s.samples} sampled configurations",
            f"{'gain set':<18}{'rigid, invented':>17}{'rigid, B_theta':>16}{'elastic':>10}"]
-    i = list(s.shaped_ratios).index(0.25) if 0.25 in s.shaped_ratios else 0
-    j = list(s.stiffnesses).index(1.5e4) if 1.5e4 in s.stiffnesses else 0
+    i, j = s.documented
     for c, a, b, e in zip(s.cases, s.rigid_invented, s.rigid_shaped, s.elastic_radius[i, j]):
         out.append(f"{c:<18}{a:>17.5f}{b:>16.5f}{e:>10.5f}")
     out.append(f"(elastic: B_theta = {s.shaped_ratios[i]:g} B, K_J = {s.stiffnesses[j]:g} Nm/rad)")

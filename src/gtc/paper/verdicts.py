@@ -496,5 +496,6 @@ def stability_inertia_or_elasticity(cases, rigid_invented, rigid_shaped, runs_st
         "the rigid plant with that armature is too, and the rigid plant with the invented armature is not stable "
         "(threshold 1: the sampled loop's spectral radius)",
         "the torque loop's damping D is redesigned at every B_theta and K_J (damping ratio 0.7, "
-        "gtc.models.lwr4plus_elastic); the rigid analysis has the true delayed velocity, the elastic one the "
-        "filtered-difference velocity and the motor friction", paper_claim=False)
+        "gtc.models.lwr4plus_elastic); the rigid analysis has the true delayed velocity and the plant's M_ii in the "
+        "velocity gain H + M Omega (the controller's model lacks the armature: the simulated runs have both), the "
+        "elastic one the filtered-difference velocity, the controller's M_ii and the motor friction", paper_claim=False)
