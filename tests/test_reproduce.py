@@ -19,13 +19,14 @@ from gtc.paper.report import reproduce
 # run must give the same status for every one of them
 EXPECTED = {
     "exp1.position_falls": "holds",
-    "exp1.velocity_unchanged": "does not hold",
+    "exp1.velocity_unchanged": "holds",
+    "exp1.velocity_unchanged.true": "does not hold",
     "exp1.negative_k_position": "holds",
     "exp1.negative_k_velocity": "does not hold",
     "exp1.stable": "holds",
-    "exp1.zero_stiffness_position": "does not hold",
-    "exp1.zero_stiffness_velocity": "does not hold",
-    "exp1.zero_stiffness_exact_model": "finding",
+    "exp1.zero_stiffness.exact_model": "holds",
+    "exp1.zero_stiffness.cad_gravity": "does not hold",
+    "exp1.zero_stiffness.gravity_sweep": "finding",
     "exp1.delay": "finding",
     "exp2.deflection": "holds",
     "exp2.superposition": "holds",
@@ -36,10 +37,12 @@ EXPECTED = {
     "exp3.stiffness.model": "holds",
     "exp3.stiffness.mismatched": "holds",
     "exp3.observer": "holds",
-    "exp3.sag": "finding",
+    "exp3.zero_stiffness.exact_model": "holds",
+    "exp3.zero_stiffness.cad_gravity": "does not hold",
     "theory.decay": "holds",
     "theory.gamma": "holds",
     "theory.gamma_boundary": "holds",
+    "stability.paper_gains": "finding",
     "task.tracks": "holds",
     "task.stiffer": "holds",
     "adapt.sag": "holds",
@@ -51,17 +54,40 @@ EXPECTED = {
     "adapt.sweep_velocity_unchanged": "does not hold",
     "adapt.sweep_position_lower": "holds",
     "adapt.sweep_velocity_lower": "does not hold",
-    "stability.paper_gains": "does not hold",
 }
 
 # the same on the elastic plant (gtc.paper.elastic: one tick of delay, no armature, the joint
-# torque loop), no task space and no adaptation (a rigid-plant study), plus its own motor-side check
-EXPECTED_ELASTIC = {k: v for k, v in EXPECTED.items() if not k.startswith(("task.", "adapt."))} | {
-    "exp2.deflection": "does not hold",
-    "theory.decay": "does not hold",
-    "stability.paper_gains": "holds",
+# torque loop): no task space and no adaptation (rigid-plant studies), its own motor-side check,
+# the velocity study and the stability study
+EXPECTED_ELASTIC = {
+    "exp1.position_falls": "holds",
+    "exp1.velocity_unchanged": "holds",
+    "exp1.velocity_unchanged.true": "does not hold",
+    "exp1.negative_k_position": "holds",
+    "exp1.negative_k_velocity": "does not hold",
+    "exp1.stable": "holds",
+    "exp1.zero_stiffness.exact_model": "does not hold",
+    "exp1.zero_stiffness.cad_gravity": "does not hold",
+    "exp1.zero_stiffness.gravity_sweep": "finding",
+    "exp1.delay": "finding",
+    "exp2.deflection": "holds",
+    "exp2.superposition": "holds",
+    "exp3.stable": "holds",
+    "exp3.remaining": "holds",
+    "exp3.smaller": "holds",
+    "exp3.faster": "holds",
+    "exp3.stiffness.model": "holds",
+    "exp3.stiffness.mismatched": "holds",
+    "exp3.observer": "holds",
+    "exp3.zero_stiffness.exact_model": "holds",
+    "exp3.zero_stiffness.cad_gravity": "does not hold",
     "exp3.stiffness.motor_side": "holds",
-    "velocity.claim": "does not hold",  # the velocity study (gtc.paper.velocity): none of its variants
+    "theory.decay": "finding",
+    "theory.gamma": "holds",
+    "theory.gamma_boundary": "holds",
+    "stability.paper_gains": "holds",
+    "velocity.claim": "does not hold",
+    "stability.inertia_or_elasticity": "holds",
 }
 
 
