@@ -23,7 +23,7 @@ The setup is the paper's (gtc.paper.experiments.paper_setup), nothing invented h
    held-out torque RMS of the prior, OLS and the consistent estimate;
 5. Exp. 3's zero-stiffness hold (K = -H Omega, H = Exp. 3's, the pose exp3_q, no push, as
    experiment3's sag run; seed 1, 7 s) on the CAD plant, twice: with the identified-set
-   controller (the known sag, exp3.sag) and with a GTC on the identified model
+   controller (the known sag, exp3.zero_stiffness.cad_gravity) and with a GTC on the identified model
    (Robot.from_urdf of the written URDF, which reads its side file's armature). The sag
    is ||q(T) - q_des|| at the end of the run [rad], experiment3's measure. For scale, the
    same hold on a plant equal to the controller's model (the identified set plus the
