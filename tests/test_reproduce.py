@@ -330,7 +330,7 @@ def test_the_site_table_is_written_from_the_full_run(full_report, tmp_path):
     assert write_verdict_table(copy, load_columns(full_report["out"]))
     text = copy.read_text()
     assert text.startswith("intro\n\n.. verdicts:begin (x)\n") and text.endswith(".. verdicts:end\n\nafter\n")
-    assert "old" not in text and verdict_table_rst(full_report["columns"]) in text
+    assert "STALE-BLOCK" not in text and verdict_table_rst(full_report["columns"]) in text
     assert not write_verdict_table(copy, load_columns(full_report["out"]))  # unchanged the second time
     with pytest.raises(ValueError, match="doc: expected a file with '.. verdicts:begin'"):
         write_verdict_table(_plain(tmp_path), full_report["columns"])
