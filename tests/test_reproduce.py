@@ -326,7 +326,7 @@ def test_the_site_table_is_written_from_the_full_run(full_report, tmp_path):
     assert verdict_table_rst(full_report["columns"]) in doc.read_text()
     # the writer round-trips through the run's JSON files and touches nothing else of the page
     copy = tmp_path / "page.rst"
-    copy.write_text("intro\n\n.. verdicts:begin (x)\n\nold\n\n.. verdicts:end\n\nafter\n")
+    copy.write_text("intro\n\n.. verdicts:begin (x)\n\nSTALE-BLOCK\n\n.. verdicts:end\n\nafter\n")
     assert write_verdict_table(copy, load_columns(full_report["out"]))
     text = copy.read_text()
     assert text.startswith("intro\n\n.. verdicts:begin (x)\n") and text.endswith(".. verdicts:end\n\nafter\n")
