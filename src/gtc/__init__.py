@@ -2,10 +2,21 @@
 
 The Generalized robot Tracking Controller (GTC) and its corner cases PD+ and
 Slotine-Li, on a real-time-safe C++ core (Pinocchio) with this Python API.
+
+Layout: the subpackages form layers, lowest first; imports (also the lazy ones
+inside functions) go down or stay in a layer, never in a circle. tests/test_layout.py
+checks that gtc has no import cycle and that gtc.simulation imports nothing from
+the layers above it.
+
+    1. gtc._core, gtc._checks, gtc._results_dir, gtc._version   the C++ core, checks, files
+    2. gtc.models, gtc.control                                  robots, controllers, trajectories
+    3. gtc.simulation                                           plants, scenarios, results, rollouts
+    4. gtc.analysis, gtc.identification, gtc.hardware,
+       gtc.viz, gtc.paper                                       tuning, sweeps, the robot, figures, the paper
+    5. gtc.cli, and this package                                the command line and the names below
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
+from ._version import __version__
 from ._core import ModelError, NonFiniteResultError
 from .control.observer import MomentumObserver
 from .models.robot import PhysicalConsistencyWarning, Robot
@@ -18,11 +29,7 @@ from .analysis import tuning
 from .control.joint import GTC, ComputedTorque, InertiaScaled, Internals, PDGravity, PDPlus, SlotineLi
 from .control.adaptive import AdaptiveGTC, AdaptiveSlotineLi
 from .hardware import run
-
-try:
-    __version__ = version("gtc")
-except PackageNotFoundError:  # running from a source tree without install
-    __version__ = "0+unknown"
+from . import viz  # noqa: F401  (fills the writers of Result.plot and Result.replay: gtc.simulation.result)
 
 __all__ = [
     "CartesianCircle", "CartesianLine", "SingularTaskError", "TaskGTC",

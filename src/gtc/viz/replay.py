@@ -619,7 +619,7 @@ def replay_html(results, *, title: Optional[str] = None, labels: Optional[Sequen
     import html as _html
 
     mc = _meshcat()
-    from ..simulation.scenario import Result
+    from ..simulation.result import Result
 
     items = [results] if isinstance(results, Result) else list(results)
     if not items or not all(isinstance(r, Result) for r in items):
