@@ -32,6 +32,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import rules
+from ._html import _plt, _rng, _save, _table_html
 from .experiments import Exp1, Setup, _gtc, _progress, per_period_rms
 from .verdicts import Verdict, _interval
 from ..control import adaptive
@@ -323,8 +324,6 @@ def verdicts(a: Adaptation) -> list[Verdict]:
 
 
 def fig_pi_hat(a: Adaptation, out: Path) -> list[str]:
-    from .report import _plt, _save
-
     plt = _plt()
     o = a.payload_offset
     fig, ax = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
@@ -350,8 +349,6 @@ def fig_pi_hat(a: Adaptation, out: Path) -> list[str]:
 
 
 def fig_errors(a: Adaptation, out: Path) -> list[str]:
-    from .report import _plt, _save
-
     plt = _plt()
     fig, ax = plt.subplots(1, 3, figsize=(15, 4))
     for i, (label, r) in enumerate(zip(LABELS + ("GTC, no mismatch",), a.sag_results)):
@@ -377,8 +374,6 @@ def fig_errors(a: Adaptation, out: Path) -> list[str]:
 
 def section(a: Adaptation, out: Path):
     """(title, figures, table html, runs to save) for gtc.paper.report."""
-    from .report import _rng, _table_html
-
     k = np.asarray(a.k_values, float)
     rows = [(f"{kk:g} H", _rng(a.gtc_rms_q[i], 1e3), *(_rng(a.sweep_rms_q[l, i], 1e3) for l in range(2)),
              _rng(a.gtc_rms_qd[i], 1e3, ".1f"), *(_rng(a.sweep_rms_qd[l, i], 1e3, ".1f") for l in range(2)),

@@ -16,27 +16,13 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import experiments as ex
+from ._html import _plt, _rng, _save, _table_html
 from .. import _results_dir
 from ..models import lwr4plus
 
 PARTS = ("exp1", "exp2", "exp3", "theory", "task", "adaptation")
 PLANTS = ("rigid", "elastic")  # the plants of the verdict table's columns (gtc.paper.elastic)
 ELASTIC_PARTS = ("exp1", "exp2", "exp3", "theory")  # Sec. 4 on the elastic plant (no task space, no adaptation)
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path):
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    _plt().close(fig)
 
 
 # figures ----------------------------------------------------------------------
@@ -244,12 +230,6 @@ def _verdict_columns_html(columns: dict) -> str:
             + "".join(rows) + "</table>")
 
 
-def _table_html(rows, header) -> str:
-    h = "".join(f"<th>{html.escape(str(x))}</th>" for x in header)
-    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in r) + "</tr>" for r in rows)
-    return f"<table><tr>{h}</tr>{body}</table>"
-
-
 def write_html(out: Path, setup, verdicts, figures, elapsed: float, columns: Optional[dict] = None,
                elastic_setup=None) -> Path:
     css = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222} table{border-collapse:collapse;margin:1em 0}"
@@ -300,12 +280,6 @@ def write_html(out: Path, setup, verdicts, figures, elapsed: float, columns: Opt
     path = out / "report.html"
     path.write_text("\n".join(parts))
     return path
-
-
-def _rng(x, scale=1.0, fmt=".2f") -> str:
-    """A seed range as text: 'lo-hi', or one value when they agree at this precision."""
-    lo, hi = f"{scale * np.min(x):{fmt}}", f"{scale * np.max(x):{fmt}}"
-    return lo if lo == hi else f"{lo}-{hi}"
 
 
 def _section_exp1(e1: ex.Exp1, out: Path):
