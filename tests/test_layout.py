@@ -185,3 +185,54 @@ def test_no_import_climbs_a_layer(package):
               if m == package or m.startswith(package + ".")
               for d, line in sorted(deps.items()) if _layer(d) > _layer(m)]
     assert not climbs, f"{package} imports from a higher layer:\n" + "\n".join(climbs)
+
+
+# names that moved in the split of gtc.simulation.scenario (issue 25): (old module, name, new module)
+MOVED = [("gtc.simulation.scenario", n, "gtc.simulation.result") for n in ("Result", "load_replay_info", "save_replay_info")] + \
+    [("gtc.simulation.scenario", n, "gtc.simulation.rollout") for n in ("_python_rollout", "_sample", "_SAMPLE_CHUNK")] + \
+    [("gtc.simulation.scenario", n, "gtc.simulation.precheck") for n in
+     ("SampledDataWarning", "check_memory", "memory_estimate", "physical_memory", "default_memory_limit", "MEMORY_FRACTION",
+      "check_sampled_data", "SAMPLED_DATA_SAMPLES")] + \
+    [("gtc.analysis.tuning", n, "gtc.simulation.sampled_data") for n in
+     ("sampled_data_margin", "elastic_sampled_data_margin", "elastic_joint_loop", "SampledDataCheck",
+      "ElasticSampledDataCheck", "ElasticJointLoop", "SAMPLED_DATA_WORK_LIMIT", "_H_matrix", "_zoh_radius")] + \
+    [("gtc.paper.report", n, "gtc.paper._html") for n in ("_plt", "_save", "_rng", "_table_html")]
+
+
+@pytest.mark.parametrize("old, name, new", MOVED, ids=[f"{o}.{n}" for o, n, _ in MOVED])
+def test_a_moved_name_is_still_importable_from_its_old_module(old, name, new):
+    import importlib
+
+    assert getattr(importlib.import_module(old), name) is getattr(importlib.import_module(new), name)
+
+
+def test_the_top_level_names_are_the_moved_ones():
+    import gtc
+    from gtc.simulation import precheck, result
+
+    assert gtc.Result is result.Result and gtc.SampledDataWarning is precheck.SampledDataWarning
+    assert gtc.tuning.sampled_data_margin.__module__ == "gtc.simulation.sampled_data"
+
+
+def test_result_draws_through_the_writers_viz_registered(tmp_path, monkeypatch):
+    """Result.plot / Result.replay / Result.save(plot=, replay=) reach gtc.viz through
+    gtc.simulation.result.WRITERS, which importing gtc (and so gtc.viz) fills."""
+    import numpy as np
+
+    import gtc
+    from gtc.simulation import result
+    from gtc.viz import plots, replay
+
+    assert result.WRITERS == {"plot": plots.plot_result, "replay": replay.write_replay}
+    robot = gtc.Robot.example("ur5")
+    res = gtc.simulate(gtc.Scenario(robot=robot, controller=gtc.PDPlus(robot, K=50.0, D=10.0),
+                                    trajectory=gtc.Hold(np.zeros(6)), duration=0.01))
+    calls = []
+    monkeypatch.setitem(result.WRITERS, "plot", lambda r, path=None: calls.append(("plot", r, path)))
+    monkeypatch.setitem(result.WRITERS, "replay", lambda r, path, **o: calls.append(("replay", r, path, o)))
+    res.save(tmp_path / "out", plot=True, replay={"fps": 5})
+    assert [c[0] for c in calls] == ["plot", "replay"] and all(c[1] is res for c in calls) and calls[1][3] == {"fps": 5}
+    assert calls[0][2].name == "result.png" and calls[1][2].name == "replay.html"
+    monkeypatch.delitem(result.WRITERS, "plot")
+    with pytest.raises(RuntimeError, match=r"Result: no plot writer registered \(gtc.viz registers it"):
+        res.plot()
