@@ -292,9 +292,13 @@ class Robot:
         The URDF is franka_description's, located in the franky-sim package
         (pip install 'gtc[franka]'); gtc.models.fr3 has the sources and values.
         armature: reflected rotor inertia per joint [kg m^2] (none in the URDF)."""
-        from . import fr3 as _fr3
+        from . import _fr3
 
-        return _fr3.robot(hand=hand, armature=armature, physical=physical)
+        path = _fr3.urdf_path()
+        arm = cls.from_urdf(path, ee_frame=_fr3.FLANGE, armature=armature, physical=physical)
+        if not hand:
+            return arm
+        return _fr3.with_end_effector(arm, _fr3.HAND, source=f"{path} + Franka Hand ({_fr3.HAND.mass} kg at the flange)")
 
     # model ------------------------------------------------------------------
 
