@@ -16,15 +16,18 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "gtc"
 
 # the layers, lowest first: a module may import from its own layer and the ones
 # below it (the same order is written in gtc's package docstring, "Layout")
+# (a module's layer is that of the longest name here that it starts with: gtc.hardware.spec
+# and gtc.hardware.command are descriptions a scenario carries, the robot's limits and its
+# command filter, without the robot's client; the rest of gtc.hardware runs scenarios)
 LAYERS = (
     ("gtc._core", "gtc._checks", "gtc._results_dir", "gtc._version"),
-    ("gtc.models", "gtc.control"),
+    ("gtc.models", "gtc.control", "gtc.hardware.spec", "gtc.hardware.command"),
     ("gtc.simulation",),
     ("gtc.analysis", "gtc.identification", "gtc.hardware", "gtc.viz", "gtc.paper"),
     ("gtc.cli", "gtc.__main__", "gtc"),
 )
-# the packages whose imports are held to the layer order
-CHECKED = ("gtc.simulation",)
+# the modules whose imports are held to the layer order (a package: all its modules)
+CHECKED = ("gtc.simulation", "gtc.hardware.spec", "gtc.hardware.command")
 
 
 def _modules(root: Path) -> dict:

@@ -3,13 +3,16 @@
 The Generalized robot Tracking Controller (GTC) and its corner cases PD+ and
 Slotine-Li, on a real-time-safe C++ core (Pinocchio) with this Python API.
 
-Layout: the subpackages form layers, lowest first; imports (also the lazy ones
-inside functions) go down or stay in a layer, never in a circle. tests/test_layout.py
-checks that gtc has no import cycle and that gtc.simulation imports nothing from
-the layers above it.
+Layout: the subpackages form layers, lowest first. A module imports (also lazily,
+inside a function) from its own layer and the ones below, never in a circle.
+tests/test_layout.py checks that gtc has no import cycle, and that gtc.simulation and
+the two hardware descriptions of layer 2 import nothing from the layers above. One
+import climbs today and is not checked: gtc.models.robot reads an identified model's
+side file through gtc.identification.output.
 
     1. gtc._core, gtc._checks, gtc._results_dir, gtc._version   the C++ core, checks, files
-    2. gtc.models, gtc.control                                  robots, controllers, trajectories
+    2. gtc.models, gtc.control,                                 robots, controllers, trajectories,
+       gtc.hardware.spec, gtc.hardware.command                  a robot's limits and command filter
     3. gtc.simulation                                           plants, scenarios, results, rollouts
     4. gtc.analysis, gtc.identification, gtc.hardware,
        gtc.viz, gtc.paper                                       tuning, sweeps, the robot, figures, the paper
