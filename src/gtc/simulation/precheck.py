@@ -25,10 +25,12 @@ from .rollout import _logged_ticks
 
 # the scenarios checked here are gtc.simulation.scenario.Scenario (not imported: that module imports this one)
 
+
 class SampledDataWarning(UserWarning):
     """simulate(): tuning.sampled_data_margin predicts that the sampled loop of a GTC
     family controller is unstable at the scenario's dt and measurement delay, or that
     the check was skipped (its work, growing with the delay, above tuning.SAMPLED_DATA_WORK_LIMIT)."""
+
 
 # memory --------------------------------------------------------------------------
 

@@ -455,10 +455,12 @@ class Result:
         """Errors, torques and V over time (matplotlib); saved to `path` if given."""
         return _writer("plot")(self, path)
 
+
 def _adapting(pi_hat, tried: int, frozen: int) -> bool:
     """The estimate moved over the logged ticks, and at most half of the law's steps froze."""
     moved = pi_hat is not None and len(pi_hat) > 0 and bool(np.any(pi_hat != pi_hat[0]))
     return moved and not frozen > tried / 2
+
 
 def save_replay_info(info: Optional[dict], directory) -> None:
     """robot.urdf and replay.json (the rest) in `directory`; nothing for None."""

@@ -38,6 +38,7 @@ def _sample(trajectory: Trajectory, t: np.ndarray, n: int):
             o[i:i + _SAMPLE_CHUNK] = a
     return out
 
+
 def _python_torque(controller) -> Callable:
     if hasattr(controller, "torque"):
         return lambda t, q, qd, qr, qdr, qddr: controller.torque(q, qd, qr, qdr, qddr, **({"t": t} if isinstance(controller, GTC) else {}))
@@ -46,6 +47,7 @@ def _python_torque(controller) -> Callable:
     raise ValueError(
         f"controller: expected a gtc controller, an object with torque(q, qd, q_des, qd_des, qdd_des) or a callable, got {type(controller).__name__}"
     )
+
 
 def _python_rollout(sc, plant, observer, q_des, qd_des, qdd_des, tau_ext) -> dict:
     """The same loop as gtc::rollout, in Python, for any controller or plant

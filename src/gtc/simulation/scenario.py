@@ -66,6 +66,7 @@ class AdaptationWarning(UserWarning):
     the natural law with a gain 1/gamma far too large for dt); when most steps
     froze the law no longer adapts and Result.metrics["adapting"] is False."""
 
+
 class SimulationError(RuntimeError):
     """A rollout that stopped (non-finite state, runaway error, controller
     error); `.result` holds the log up to that point."""
@@ -73,6 +74,7 @@ class SimulationError(RuntimeError):
     def __init__(self, message: str, result: "Result"):
         super().__init__(message)
         self.result = result
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -192,6 +194,7 @@ class Scenario:
             if not isinstance(self.hardware, FrankaSpec):
                 raise ValueError(f"hardware: expected a gtc.hardware.FrankaSpec, got {type(self.hardware).__name__}")
 
+
 def _torque_limits(spec, plant_robot: Robot) -> np.ndarray:
     """The plant's saturation [Nm], (nv,): True = the URDF's effort limits, False/None = none (empty)."""
     if spec.torque_limits is True:
@@ -258,6 +261,7 @@ def _elastic_core(scenario: Scenario, plant_robot: Robot, q0: np.ndarray):
         float(ej.torque_derivative_cutoff), POSITION_SENSORS.index(ej.position_sensor), int(ej.encoder_counts),
         arrays["gear_ratio"], ELASTIC_INTEGRATORS.index(ej.integrator), int(ej.substeps), float(ej.max_step_omega),
     )
+
 
 def simulate(scenario: Scenario, *, raise_on_failure: bool = True, memory_limit: Optional[float] = None,
              check_gains: bool = True) -> Result:
@@ -330,6 +334,7 @@ def simulate(scenario: Scenario, *, raise_on_failure: bool = True, memory_limit:
         _warn_frozen(sc, log)
     return _result(sc, log, raise_on_failure)
 
+
 def _warn_frozen(sc: Scenario, log: dict) -> None:
     """AdaptationWarning when steps of the law were not taken (frozen) in the run."""
     steps, frozen = log["adaptation_steps"]
@@ -343,6 +348,7 @@ def _warn_frozen(sc: Scenario, log: dict) -> None:
         f"block and tick){every}: a step freezes when the gain 1/gamma is so large for dt = {sc.dt:g} s that it would "
         f"leave the physically consistent cone (gamma = {_gains(ctrl.gamma)}): raise gamma",
         AdaptationWarning, stacklevel=3)
+
 
 def _gains(g: np.ndarray) -> str:
     return np.array2string(g, precision=4) if g.size > 1 else f"{float(g[0]):g}" if g.size else "none"
@@ -383,6 +389,7 @@ def _task_log(ctrl, log: dict) -> dict:
     log["q_des"], log["qd_des"], log["qdd_des"] = nan, nan.copy(), nan.copy()
     return log
 
+
 def _result(sc: Scenario, log: dict, raise_on_failure: bool) -> Result:
     names = tuple(sc.robot.joint_names)
     failure = log["failure"]
@@ -410,7 +417,9 @@ def _result(sc: Scenario, log: dict, raise_on_failure: bool) -> Result:
         raise SimulationError(f"{sc.name}: {message}", res)
     return res
 
+
 # replay information (robot.urdf + replay.json in a result folder) ----------------------
+
 
 def _replay_info(sc: Scenario, plant_robot: Robot, q0: np.ndarray) -> Optional[dict]:
     """The controller's robot and the disturbances as plain data (push anchors resolved
