@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import dataclasses
 
+import math
+
 import numpy as np
 import pytest
 
@@ -90,13 +92,20 @@ def test_every_law_falls():
     assert rules.every_law_falls(K[::-1], [FALLING[::-1]])
 
 
-def test_every_law_unchanged():
-    flat = np.array([[28.5, 28.7], [28.6, 28.9], [28.7, 29.0]])
-    assert rules.every_law_unchanged([flat, flat + 0.1])
-    apart = flat.copy()
-    apart[2] = [28.7 + EPS, 29.0]  # no value common to k = 0's [28.5, 28.7] any more
-    assert not rules.every_law_unchanged([flat, apart])
-    assert rules.every_law_unchanged([flat, np.array([[1.0, 2.0], [2.0, 3.0], [1.5, 2.5]])])
+def test_every_law_unchanged_next_to_the_position_change():
+    # the position falls by e^2 on every seed: the margin is a factor e^0.2 for every law
+    q = np.array([[1.0, 2.0], [0.5, 1.0], [math.exp(-2.0), 2 * math.exp(-2.0)]])
+    m = math.exp(rules.EQUIVALENCE_SHARE * 2.0)
+    flat = np.array([[1.0, 1.0], [1.0, 1.0], [m * (1 - 1e-9), m * (1 - 1e-9)]])
+    changed = flat.copy()
+    changed[2] = m * (1 + 1e-9)
+    straddle = flat.copy()
+    straddle[2, 1] = m * (1 + 1e-9)
+    assert rules.every_law_unchanged_next_to([flat, flat], [q, q]) is True
+    assert rules.every_law_unchanged_next_to([flat, changed], [q, q]) is False
+    assert rules.every_law_unchanged_next_to([flat, straddle], [q, q]) is None
+    assert rules.every_law_unchanged_next_to([straddle, changed], [q, q]) is False  # one law changed decides
+    assert rules.every_law_unchanged_next_to([straddle, straddle], [q, q]) is None
 
 
 def test_lower_at_every_certified_k_skips_zero_stiffness_only():

@@ -58,6 +58,7 @@ def test_inertia_decides_on_planted_data_either_side():
     # the elastic plant stable where the rigid plant with that armature is not: the springs stabilize
     assert not rules.inertia_decides(**_planted(rigid_at_shaped=_rigid_at(1.0, 1)))
     assert rules.inertia_decides(**_planted(rigid_at_shaped=_rigid_at(1.0 - EPS, 1)))
+    assert not rules.inertia_decides(**_planted(rigid_at_shaped=_rigid_at(1.2, 1)))  # well above 1, not only at it
     # ... unless the elastic plant is unstable there too, at every K_J (radius 1 is not stable)
     soft = np.full((2, 3, 2), 0.99)
     soft[1, :, 0] = 1.0

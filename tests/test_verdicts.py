@@ -29,11 +29,12 @@ def test_above_needs_disjoint_intervals():
     assert not v.above([1.0, 2.0], [3.0, 4.0])
 
 
-def test_common_value_of_intervals():
-    assert v.common_value([[1.0, 2.0], [2.0, 3.0]])  # they share 2.0
-    assert not v.common_value([[1.0, 2.0], [2.0 + EPS, 3.0]])
-    assert v.common_value([[1.0, 3.0], [1.5, 2.0], [1.9, 5.0]])
-    assert not v.common_value([[1.0, 3.0], [1.5, 2.0], [2.1, 5.0]])
+def test_paired_above_compares_seed_by_seed():
+    assert v.rules.paired_above([3.0, 10.0], [2.0, 9.0])  # each seed's own plant: 10 > 9, 3 > 2
+    assert not v.rules.paired_above([3.0, 9.0], [2.0, 9.0])  # equal on one seed
+    assert v.rules.paired_above([3.0, 9.0 + EPS], [2.0, 9.0])
+    assert not v.rules.paired_above([3.0, 10.0], [2.0, 9.0, 1.0])  # not the same seeds
+    assert not v.rules.paired_above([], [])
 
 
 def test_grows_every_period_and_its_false_alarm_rate():
@@ -214,6 +215,7 @@ def test_zero_stiffness_one_reading_on_both_plants():
     assert v.rules.drift_onset((0.0, 0.01, 0.1), (False, False, False)) == (0.1, None)
     assert v.rules.drift_onset((0.1, 0.0), (True, True)) == (None, 0.0)
     assert v.rules.drift_onset((1.0, 0.0, 0.1), (True, False, True)) == (0.0, 0.1)
+    assert v.rules.drift_onset((0.0, 0.01, 0.1, 1.0), (False, False, True, True)) == (0.01, 0.1)
 
 
 def test_findings_are_not_judged():
@@ -242,6 +244,10 @@ def test_exp2_fits_after_the_twin_offset_within_the_declared_margin():
     straddle[1, 1] = pred[1] + offset[1, 1] - 1.01 * edge[1, 0]  # one seed past it
     res = v.exp2_deflection_paper_way(("SLC", "GTC"), pred, straddle, offset)
     assert status(res) == "inconclusive" and res.inconclusive
+    # a large offset (the trajectory's own error several times the deflection) is subtracted, not folded
+    big = -3.5 * pred[:, None] * np.ones((1, 2))
+    assert status(v.exp2_deflection_paper_way(("SLC", "GTC"), pred, pred[:, None] + big, big)) == "holds"
+    assert status(v.exp2_deflection_paper_way(("SLC", "GTC"), pred, pred[:, None] + big * 1.05, big)) == "does not hold"
     # without the offset the paper's reading would be off by the trajectory's own error
     assert status(v.exp2_deflection_paper_way(("SLC", "GTC"), pred, measured, 0 * offset)) == "does not hold"
 
@@ -345,6 +351,7 @@ def test_exp3_thresholds_live_in_the_rules():
     # drift after the release: more than 3 sigma between the last two half-seconds
     assert r.grows_after_release(1.0 + 3.0 * 0.25 + 1e-9, 1.0, 0.25)
     assert not r.grows_after_release(1.0 + 3.0 * 0.25, 1.0, 0.25)
+    assert not r.grows_after_release(1.0 - 3.0 * 0.25 - 1e-9, 1.0, 0.25)  # a fall is no growth
     # settled: back within 10 % of the peak deviation above the level before the push
     t = np.arange(0.0, 2.0, 0.25)
     e = np.array([0.0, 5.0, 10.0, 3.0, 2.0 + 1e-9, 2.0, 1.0, 1.0])

@@ -4,10 +4,11 @@ them into Verdict records with the numbers as text; this module holds only the
 decisions and their thresholds, so that tests can plant data either side of
 every threshold and `make mutation` can attack exactly these lines.
 
-Thresholds come from three places (see gtc.paper.verdicts for each claim):
-the run-to-run spread over noise seeds (seed intervals), bounds the paper's
-equations give, and the measurement itself. Arrays are (parameterizations,
-seeds, ...) unless a docstring says otherwise.
+Thresholds come from four places (see gtc.paper.verdicts for each claim): the
+seeds (each one a drawn plant with its own noise: comparisons seed by seed), margins
+declared before measuring (the constants below; seeds either side of one give None,
+"inconclusive"), bounds the paper's equations give, and the measurement itself.
+Arrays are (parameterizations, seeds, ...) unless a docstring says otherwise.
 """
 
 from __future__ import annotations
@@ -43,11 +44,6 @@ def paired_above(a, b) -> bool:
     is the one made on every plant: seed by seed, not across plants, whose spread is not noise."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     return bool(a.shape == b.shape and a.size and (a > b).all())
-
-
-def common_value(groups) -> bool:
-    """The seed intervals [min, max] of all groups share at least one value."""
-    return bool(max(np.min(g) for g in groups) <= min(np.max(g) for g in groups))
 
 
 def grows_every_period(per_period) -> bool:
@@ -87,11 +83,6 @@ def falls(k, values) -> bool:
     return all(paired_above(v[i], v[i + 1]) for i in range(len(v) - 1))
 
 
-def unchanged(values) -> bool:
-    """values (len(k), seeds): the seed intervals share a common value."""
-    return common_value(values)
-
-
 def negative_k(k, Omega: float) -> np.ndarray:
     """Indices of the paper's 'additional parameterization' -Omega < k < 0."""
     k = np.asarray(k, float)
@@ -124,13 +115,6 @@ def bounded(finished, per_period) -> bool:
 
 
 # experiment 2 -------------------------------------------------------------------------
-
-
-def fits_within(predicted, measured, tolerance) -> bool:
-    """predicted (controllers,), measured and tolerance (controllers, seeds): every seed's
-    |measured - predicted| at most its tolerance."""
-    predicted, measured, tolerance = (np.asarray(x, float) for x in (predicted, measured, tolerance))
-    return bool((np.abs(measured - predicted[:, None]) <= tolerance).all())
 
 
 def ratio_within(ratio, share) -> bool:
@@ -249,12 +233,6 @@ def every_law_falls(k, values) -> bool:
     """values (laws, len(k), seeds): falls(k, .) for every law: the paper's words for Exp. 1
     ("the position error decreases with higher values of K"), judged on the measured spread."""
     return all(falls(k, v) for v in np.asarray(values, float))
-
-
-def every_law_unchanged(values) -> bool:
-    """values (laws, len(k), seeds): unchanged(.) for every law: the paper's words for Exp. 1
-    ("the velocity error remains unchanged"), judged on the measured spread."""
-    return all(unchanged(v) for v in np.asarray(values, float))
 
 
 def every_law_unchanged_next_to(values, reference, share: float = EQUIVALENCE_SHARE) -> "bool | None":

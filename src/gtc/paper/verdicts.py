@@ -80,8 +80,8 @@ def judged(key, experiment, claim, measured, decision, rule, note="", **kw) -> "
 
 
 # the spread helpers, re-exported for readers of this module
-above, common_value, grows_every_period, drifts, false_alarm_rate = (
-    rules.above, rules.common_value, rules.grows_every_period, rules.drifts, rules.false_alarm_rate)
+above, grows_every_period, drifts, false_alarm_rate = (
+    rules.above, rules.grows_every_period, rules.drifts, rules.false_alarm_rate)
 
 
 def _interval(x, scale=1.0, fmt=".1f") -> str:
