@@ -3,6 +3,8 @@
 
 #include "gtc/errors.hpp"
 
+#include "tree_dynamics.hpp"
+
 #include <pinocchio/multibody/visitor.hpp>
 
 #include <Eigen/Eigenvalues>
@@ -17,22 +19,6 @@ namespace {
 using Eigen::Matrix3d;
 using Eigen::Vector3d;
 using Matrix3x6 = Eigen::Matrix<double, 3, 6>;
-
-// backward step: tau_i = S_i^T f_i, and the parent carries the child's force
-// (data.f holds each body's force in its own frame on entry)
-struct ForceBackwardStep : pinocchio::fusion::JointUnaryVisitorBase<ForceBackwardStep> {
-  using ArgsType = boost::fusion::vector<const pinocchio::Model&, pinocchio::Data&>;
-
-  template <typename JointModel>
-  static void algo(const pinocchio::JointModelBase<JointModel>& jmodel,
-                   pinocchio::JointDataBase<typename JointModel::JointDataDerived>& jdata,
-                   const pinocchio::Model& model, pinocchio::Data& data) {
-    const pinocchio::JointIndex i = jmodel.id();
-    const pinocchio::JointIndex parent = model.parents[i];
-    jmodel.jointVelocitySelector(data.tau) = jdata.S().transpose() * data.f[i];
-    if (parent > 0) data.f[parent] += data.liMi[i].act(data.f[i]);
-  }
-};
 
 Matrix3d skew(const Vector3d& x) noexcept {
   Matrix3d S;
@@ -74,22 +60,21 @@ Matrix6x10 bodyMatrix(const pinocchio::Motion& v, const pinocchio::Motion& vr,
   return A;
 }
 
-// forward pass: placements, the velocities v, vr, the reference acceleration
-// ar (gravity as an upward base acceleration, d/dt(J) qd_ref included) as in
-// gtc::passivityTorque, then A per body; optionally w = the velocity that s
-// gives each body, and the joint axes in the world frame
+// forward pass of passivityRegressor: placements, the velocities v, vr, the
+// reference acceleration ar (gravity as an upward base acceleration, d/dt(J)
+// qd_ref included) as in gtc::passivityTorque, then A per body and the joint
+// axes in the world frame
 struct RegressorForwardStep : pinocchio::fusion::JointUnaryVisitorBase<RegressorForwardStep> {
   using ArgsType =
       boost::fusion::vector<const pinocchio::Model&, RegressorWorkspace&, const VectorIn&,
-                            const VectorIn&, const VectorIn&, const VectorIn&, const VectorIn&,
-                            const VectorIn*, bool>;
+                            const VectorIn&, const VectorIn&, const VectorIn&, const VectorIn&>;
 
   template <typename JointModel>
   static void algo(const pinocchio::JointModelBase<JointModel>& jmodel,
                    pinocchio::JointDataBase<typename JointModel::JointDataDerived>& jdata,
                    const pinocchio::Model& model, RegressorWorkspace& ws, const VectorIn& q,
                    const VectorIn& qd, const VectorIn& qd_ref, const VectorIn& qdd_ref,
-                   const VectorIn& ones, const VectorIn* s, bool world_axes) {
+                   const VectorIn& ones) {
     pinocchio::Data& data = ws.data;
     const pinocchio::JointIndex i = jmodel.id();
     const pinocchio::JointIndex parent = model.parents[i];
@@ -113,26 +98,141 @@ struct RegressorForwardStep : pinocchio::fusion::JointUnaryVisitorBase<Regressor
     ws.ar[i] += data.v[i].cross(vj_ref);
 
     ws.A[i - 1] = bodyMatrix(data.v[i], ws.vr[i], ws.ar[i]);
-    if (s) {
-      ws.w[i] = jdata.S() * jmodel.jointVelocitySelector(*s);
-      if (parent > 0) ws.w[i] += data.liMi[i].actInv(ws.w[parent]);
-    }
-    if (world_axes) ws.S_world.col(jmodel.idx_v()) = data.oMi[i].act(S).toVector();
+    ws.S_world.col(jmodel.idx_v()) = data.oMi[i].act(S).toVector();
   }
 };
 
 void forwardPass(const Robot& robot, RegressorWorkspace& ws, const VectorIn& q, const VectorIn& qd,
-                 const VectorIn& qd_ref, const VectorIn& qdd_ref, const VectorIn& ones,
-                 const VectorIn* s, bool world_axes) noexcept {
+                 const VectorIn& qd_ref, const VectorIn& qdd_ref) noexcept {
   const pinocchio::Model& model = robot.model();
   ws.data.v[0].setZero();
   ws.vr[0].setZero();
-  ws.w[0].setZero();
   ws.ar[0] = -model.gravity;
   using Forward = RegressorForwardStep;
-  Forward::ArgsType args(model, ws, q, qd, qd_ref, qdd_ref, ones, s, world_axes);
+  const VectorIn ones(ws.ones);  // held here: the args keep references
+  Forward::ArgsType args(model, ws, q, qd, qd_ref, qdd_ref, ones);
   for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i)
     Forward::run(model.joints[i], ws.data.joints[i], args);
+}
+
+// Y theta (the body columns) and the body blocks of Y^T s on gtc's recursive
+// passes, after detail::treeKinematics. Forward, body k in its tree frame (joint
+// axis z): v, w, wr and the reference acceleration (a, alpha) as in the passivity
+// pass of tree_dynamics.cpp, and u = J_k s = (u_l, u_a), the velocity s gives it,
+//   u_a = R^T u_a,parent + z s_k,   u_l = R^T (u_l,parent + u_a,parent x p)  [+ z s_k, prismatic].
+// Then, in Pinocchio's body frame (theta's pi = (m, h, I_o) are there; P_k maps
+// the tree frame to it), with al = a + wr x v (bodyMatrix's alpha) and aw = alpha:
+//   F = m al + aw x h + wr x (w x h)
+//   N = h x al + I_o aw + w x (I_o wr) - tr(I_o) / 2 (w x wr)
+// bodyMatrix's force, its 1/2 (w x I_o wr + wr x I_o w) - 1/2 I_o (w x wr) written
+// with (I x) x y + x x (I y) = (tr(I) 1 - I)(x x y) for a symmetric I; and the
+// block y_k of Y^T s, y_k^T pi = u_l . F + u_a . N for every pi:
+//   y_m = u_l . al
+//   y_h = u_l x aw + (u_l x wr) x w + al x u_a                     (a . (b x c) = (a x b) . c)
+//   y_I: u_a^T I_o aw + (u_a x w)^T I_o wr - tr(I_o) d = <I_o, sym(M)>,
+//        M = u_a aw^T + (u_a x w) wr^T - d 1,  d = u_a . (w x wr) / 2,
+//        in pi's order (I_xx, I_xy, I_yy, I_xz, I_yz, I_zz): (M00, M01 + M10, M11, M02 + M20, M12 + M21, M22).
+// Backward as in the passivity pass: tau_k = z . N (revolute) or z . F
+// (prismatic), and the parent takes (R F, R N + p x R F).
+void treeProducts(const Robot& robot, RegressorWorkspace& ws, const VectorIn& qd,
+                  const VectorIn& qd_ref, const VectorIn& qdd_ref, const VectorIn& theta,
+                  const VectorIn& s, VectorOut tau, VectorOut Yt_s) noexcept {
+  const std::vector<detail::TreeJoint>& tree = robot.tree();
+  std::vector<detail::TreeBody>& bodies = ws.tree.bodies;
+  const Vector3d g = robot.model().gravity.linear();
+  const int n = static_cast<int>(tree.size());
+  for (int k = 0; k < n; ++k) {
+    const detail::TreeJoint& j = tree[k];
+    detail::TreeBody& b = bodies[k];
+    Vector3d& ul = ws.s_linear[k];
+    Vector3d& ua = ws.s_angular[k];
+    if (j.parent < 0) {
+      b.w.setZero();
+      b.v.setZero();
+      b.wr.setZero();
+      b.alpha.setZero();
+      b.a.noalias() = -(b.R.transpose() * g);
+      ul.setZero();
+      ua.setZero();
+    } else {
+      const detail::TreeBody& P = bodies[j.parent];
+      const Vector3d& ul_p = ws.s_linear[j.parent];
+      const Vector3d& ua_p = ws.s_angular[j.parent];
+      b.w.noalias() = b.R.transpose() * P.w;
+      b.v.noalias() = b.R.transpose() * (P.v + P.w.cross(b.p));
+      b.wr.noalias() = b.R.transpose() * P.wr;
+      b.alpha.noalias() = b.R.transpose() * P.alpha;
+      b.a.noalias() = b.R.transpose() * (P.a + P.alpha.cross(b.p));
+      ua.noalias() = b.R.transpose() * ua_p;
+      ul.noalias() = b.R.transpose() * (ul_p + ua_p.cross(b.p));
+    }
+    // the joint's own terms; x x z = (x_y, -x_x, 0)
+    const double qdr = qd_ref[k];
+    if (j.revolute) {
+      b.w.z() += qd[k];
+      b.wr.z() += qdr;
+      b.alpha.z() += qdd_ref[k];
+      b.alpha += qdr * Vector3d(b.w.y(), -b.w.x(), 0.0);
+      b.a += qdr * Vector3d(b.v.y(), -b.v.x(), 0.0);
+      ua.z() += s[k];
+    } else {
+      b.v.z() += qd[k];
+      b.a.z() += qdd_ref[k];
+      b.a += qdr * Vector3d(b.w.y(), -b.w.x(), 0.0);
+      ul.z() += s[k];
+    }
+
+    // the motions in Pinocchio's body frame
+    Vector3d al = b.a + b.wr.cross(b.v), aw = b.alpha, w = b.w, wr = b.wr, xl = ul, xa = ua;
+    if (ws.rotated[k]) {
+      const Matrix3d& Pk = ws.frame[k];
+      al = Pk * al;
+      aw = Pk * aw;
+      w = Pk * w;
+      wr = Pk * wr;
+      xl = Pk * xl;
+      xa = Pk * xa;
+    }
+    // the force of pi, and y_k
+    const auto pi = theta.segment<10>(10 * k);
+    const double m = pi[0];
+    const Vector3d h = pi.segment<3>(1);
+    Matrix3d Io;
+    Io << pi[4], pi[5], pi[7], pi[5], pi[6], pi[8], pi[7], pi[8], pi[9];
+    const Vector3d w_wr = w.cross(wr);
+    Vector3d F = m * al + aw.cross(h) + wr.cross(w.cross(h));
+    Vector3d N = h.cross(al) + Io * aw + w.cross(Io * wr) - (0.5 * Io.trace()) * w_wr;
+    auto y = Yt_s.segment<10>(10 * k);
+    y[0] = xl.dot(al);
+    y.segment<3>(1) = xl.cross(aw) + xl.cross(wr).cross(w) + al.cross(xa);
+    const Vector3d xw = xa.cross(w);
+    const double d = 0.5 * xa.dot(w_wr);
+    y[4] = xa.x() * aw.x() + xw.x() * wr.x() - d;
+    y[5] = xa.x() * aw.y() + xa.y() * aw.x() + xw.x() * wr.y() + xw.y() * wr.x();
+    y[6] = xa.y() * aw.y() + xw.y() * wr.y() - d;
+    y[7] = xa.x() * aw.z() + xa.z() * aw.x() + xw.x() * wr.z() + xw.z() * wr.x();
+    y[8] = xa.y() * aw.z() + xa.z() * aw.y() + xw.y() * wr.z() + xw.z() * wr.y();
+    y[9] = xa.z() * aw.z() + xw.z() * wr.z() - d;
+    if (ws.rotated[k]) {
+      const Matrix3d& Pk = ws.frame[k];
+      b.F.noalias() = Pk.transpose() * F;
+      b.N.noalias() = Pk.transpose() * N;
+    } else {
+      b.F = F;
+      b.N = N;
+    }
+  }
+  for (int k = n - 1; k >= 0; --k) {
+    const detail::TreeJoint& j = tree[k];
+    const detail::TreeBody& b = bodies[k];
+    tau[k] = j.revolute ? b.N.z() : b.F.z();
+    if (j.parent >= 0) {
+      detail::TreeBody& P = bodies[j.parent];
+      const Vector3d F = b.R * b.F;
+      P.F += F;
+      P.N += b.R * b.N + b.p.cross(F);
+    }
+  }
 }
 
 bool columnsOk(const RegressorColumns& c) noexcept {
@@ -213,10 +313,30 @@ RegressorWorkspace::RegressorWorkspace(const Robot& robot)
     : data(robot.model()),
       vr(robot.model().njoints, pinocchio::Motion::Zero()),
       ar(robot.model().njoints, pinocchio::Motion::Zero()),
-      w(robot.model().njoints, pinocchio::Motion::Zero()),
       A(numBodies(robot), Matrix6x10::Zero()),
       S_world(Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, robot.nv())),
-      ones(Eigen::VectorXd::Ones(robot.nv())) {}
+      ones(Eigen::VectorXd::Ones(robot.nv())),
+      tree(robot),
+      s_linear(robot.tree().size(), Vector3d::Zero()),
+      s_angular(robot.tree().size(), Vector3d::Zero()),
+      frame(robot.tree().size(), Matrix3d::Identity()),
+      rotated(robot.tree().size(), 0) {
+  // the tree frame of body k is Pinocchio's rotated by a constant P_k (P_k z = the
+  // joint axis; gtc::detail::TreeJoint), with E_k = P_parent^T R_placement P_k, so
+  // that P_k = R_placement^T P_parent E_k from the root (P of the base: 1)
+  const pinocchio::Model& model = robot.model();
+  const std::vector<detail::TreeJoint>& joints = robot.tree();
+  for (std::size_t k = 0; k < joints.size(); ++k) {
+    const int up = joints[k].parent;
+    const Matrix3d& R = model.jointPlacements[k + 1].rotation();
+    frame[k] = R.transpose() * (up >= 0 ? frame[up] : Matrix3d::Identity()) * joints[k].E;
+    // z-axis joints (most arms'): P_k = 1 to rounding, taken exactly
+    if ((frame[k] - Matrix3d::Identity()).cwiseAbs().maxCoeff() <= 1e-14)
+      frame[k].setIdentity();
+    else
+      rotated[k] = 1;
+  }
+}
 
 Status passivityRegressor(const Robot& robot, RegressorWorkspace& ws, const VectorIn& q,
                           const VectorIn& qd, const VectorIn& qd_ref, const VectorIn& qdd_ref,
@@ -230,7 +350,7 @@ Status passivityRegressor(const Robot& robot, RegressorWorkspace& ws, const Vect
   Y.setZero();
   if (!q.allFinite() || !qd.allFinite() || !qd_ref.allFinite() || !qdd_ref.allFinite())
     return Status::kNonFinite;
-  forwardPass(robot, ws, q, qd, qd_ref, qdd_ref, ws.ones, nullptr, true);
+  forwardPass(robot, ws, q, qd, qd_ref, qdd_ref);
 
   // block b, row j (j supports b): (S_j in the frame of body b)^T A_b
   for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i) {
@@ -263,8 +383,6 @@ Status passivityRegressorProducts(const Robot& robot, RegressorWorkspace& ws, co
                                   const VectorIn& qdd_ref, const VectorIn& theta,
                                   const VectorIn& s, VectorOut tau, VectorOut Yt_s,
                                   const RegressorColumns& columns) noexcept {
-  const pinocchio::Model& model = robot.model();
-  pinocchio::Data& data = ws.data;
   const int n = robot.nv(), N = numBodies(robot), p = columns.count(robot);
   if (ws.ones.size() != n || q.size() != n || qd.size() != n || qd_ref.size() != n ||
       qdd_ref.size() != n || s.size() != n || theta.size() != p || tau.size() != n ||
@@ -277,18 +395,8 @@ Status passivityRegressorProducts(const Robot& robot, RegressorWorkspace& ws, co
     Yt_s.setZero();
     return Status::kNonFinite;
   }
-  forwardPass(robot, ws, q, qd, qd_ref, qdd_ref, ws.ones, &s, false);
-
-  // per body: the force A_b theta_b, and block b of Y^T s = A_b^T (J_b s)
-  for (int b = 0; b < N; ++b) {
-    data.f[b + 1] = pinocchio::Force(ws.A[b] * theta.segment<10>(10 * b));
-    Yt_s.segment<10>(10 * b).noalias() = ws.A[b].transpose() * ws.w[b + 1].toVector();
-  }
-  using Backward = ForceBackwardStep;
-  Backward::ArgsType args(model, data);
-  for (pinocchio::JointIndex i = static_cast<pinocchio::JointIndex>(model.njoints - 1); i > 0; --i)
-    Backward::run(model.joints[i], data.joints[i], args);
-  tau = data.tau;
+  detail::treeKinematics(robot, ws.tree, q);
+  treeProducts(robot, ws, qd, qd_ref, qdd_ref, theta, s, tau, Yt_s);
 
   // extra columns
   int col = 10 * N;

@@ -4,6 +4,7 @@
 #include "gtc/adaptive.hpp"
 #include "gtc/dynamics.hpp"
 #include "gtc/regressor.hpp"
+#include "lwr4plus_urdf.hpp"
 #include "test_arms.hpp"
 
 #include <pinocchio/algorithm/regressor.hpp>
@@ -32,6 +33,50 @@ gtc::Robot pandaWithArmature() {
   o.locked_joints = {"panda_finger_joint1", "panda_finger_joint2"};
   o.armature = VectorXd::LinSpaced(7, 0.05, 0.2);
   return gtc::Robot::fromUrdfFile(gtc_test::robotsDir() + "/panda_description/urdf/panda.urdf", o);
+}
+
+gtc::Robot lwrWithArmature() {
+  gtc::RobotOptions o;
+  o.armature = VectorXd::LinSpaced(7, 0.05, 0.005);
+  return gtc::Robot::fromUrdfString(gtc_test::kLwr4plusCadUrdf, o);
+}
+
+TEST(Regressor, TheTreePassProductsEqualTheExplicitRegressorProducts) {
+  // passivityRegressorProducts runs on gtc's recursive passes (tree frames, the
+  // body blocks of Y^T s written out per body); passivityRegressor forms Y with
+  // Pinocchio's joint visitors and A_b: the two must agree, on the LWR (three joints
+  // about -y or y: tree frames rotated against Pinocchio's), the Panda and the
+  // branched tree (unaligned axes, a prismatic joint), for estimates far from the model
+  std::mt19937 gen{34};
+  for (const gtc::Robot& robot : {lwrWithArmature(), pandaWithArmature(), gtc_test::branchedTree()}) {
+    const int n = robot.nv(), N = gtc::numBodies(robot);
+    gtc::RegressorColumns cols;
+    cols.armature = true;
+    const int p = cols.count(robot);
+    gtc::RegressorWorkspace rws(robot);
+    MatrixXd Y(n, p);
+    VectorXd tau(n), yts(p);
+    const VectorXd model = gtc::inertialParameters(robot, cols);
+    for (int t = 0; t < trials(); ++t) {
+      const VectorXd q = randomVector(gen, n, 2.0), qd = randomVector(gen, n, 2.0),
+                     vr = randomVector(gen, n, 2.0), ar = randomVector(gen, n, 5.0),
+                     s = randomVector(gen, n, 1.0);
+      // every parameter perturbed (the body columns each matter): the model scaled per entry, plus noise
+      const VectorXd theta = model.cwiseProduct(VectorXd::Ones(p) + randomVector(gen, p, 0.5)) +
+                             randomVector(gen, p, 0.1);
+      ASSERT_EQ(gtc::passivityRegressor(robot, rws, q, qd, vr, ar, Y, cols), gtc::Status::kOk);
+      ASSERT_EQ(gtc::passivityRegressorProducts(robot, rws, q, qd, vr, ar, theta, s, tau, yts, cols),
+                gtc::Status::kOk);
+      const VectorXd yts_ref = Y.transpose() * s;
+      EXPECT_LT(relativeError(tau, Y * theta), 1e-12) << robot.name();
+      EXPECT_LT(relativeError(yts, yts_ref), 1e-12) << robot.name();
+      // per body, against that body's own block (a small block is not hidden by a large one)
+      for (int b = 0; b < N; ++b)
+        EXPECT_LT((yts.segment<10>(10 * b) - yts_ref.segment<10>(10 * b)).norm(),
+                  1e-12 * (1.0 + yts_ref.segment<10>(10 * b).norm()))
+            << robot.name() << " body " << b;
+    }
+  }
 }
 
 TEST(Regressor, TimesTheModelParametersIsThePassivityTorque) {

@@ -23,8 +23,11 @@
 //   Y = sum_b J_b^T A_b        (J_b: the body Jacobian of body b, body frame)
 // i.e. row j of block b is (S_j seen in body b)^T A_b for every joint j that
 // supports b. passivityRegressorProducts gives Y theta and Y^T s in O(n)
-// without forming Y: Y theta is the passivity pass with the forces A_b theta_b,
-// and block b of Y^T s is A_b^T (J_b s), J_b s the velocity s gives body b.
+// without forming Y or A_b, on gtc's own recursive passes (tree_dynamics.cpp):
+// Y theta is the passivity pass with the forces f_b = A_b theta_b, and block b
+// of Y^T s is y_b = A_b^T u_b, u_b = J_b s the velocity s gives body b, i.e.
+// the 10-vector with y_b^T pi = u_b^T f_b(pi) for every pi, written out per
+// body in regressor.cpp (a few cross products instead of the 6 x 10 matrix).
 //
 // Every function is noexcept and allocation-free once its RegressorWorkspace
 // is built; statuses as in dynamics.hpp (kInvalidSize: outputs untouched;
@@ -84,11 +87,18 @@ class RegressorWorkspace {
  public:
   explicit RegressorWorkspace(const Robot& robot);
 
-  pinocchio::Data data;                                       // liMi, oMi, v, f, tau, joints
-  std::vector<pinocchio::Motion> vr, ar, w;                   // per joint [body frame]
+  // passivityRegressor (Pinocchio's joint visitors)
+  pinocchio::Data data;                                       // liMi, oMi, v, joints
+  std::vector<pinocchio::Motion> vr, ar;                      // per joint [body frame]
   std::vector<Matrix6x10, Eigen::aligned_allocator<Matrix6x10>> A;  // f_b = A_b pi_b
   Eigen::Matrix<double, 6, Eigen::Dynamic> S_world;           // (6, nv) joint axes, world frame
   Eigen::VectorXd ones;                                       // (nv,)
+  // passivityRegressorProducts (gtc's recursive passes, tree_dynamics.cpp): the
+  // body states of the passes in their tree frames (joint axis along z), and per body
+  Workspace tree;
+  std::vector<Eigen::Vector3d> s_linear, s_angular;  // u_b, the velocity s gives the body [tree frame]
+  std::vector<Eigen::Matrix3d> frame;                // Pinocchio's body frame <- the tree frame (constant)
+  std::vector<char> rotated;                         // frame is not the identity
 };
 
 // Y, shape (nv, columns.count(robot))
