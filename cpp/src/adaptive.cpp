@@ -3,7 +3,6 @@
 
 #include "gtc/errors.hpp"
 
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
 #include <cmath>
@@ -31,22 +30,47 @@ Matrix4d gradientMatrix(const Eigen::Ref<const Vector10>& y) noexcept {
   return G;
 }
 
-// expm(X) of a symmetric 4x4 X by scaling and squaring of the Taylor series: X is
-// halved k times until ||X||_1 <= 1/2, the series runs until its terms fall below
-// rounding (at most 16 terms: 0.5^17 / 17! < 1e-19), then the result is squared k times
+// expm(X) of a 4x4 X by scaling and squaring of the Taylor series: X is halved k
+// times until theta = ||Y||_1 <= 1/2 (Y = X / 2^k), the series up to the degree m
+// is summed by Horner's rule, I + Y (I + Y/2 (I + ... (I + Y/m))) (m - 1 products),
+// and the result is squared k times. m is the smallest degree with
+// theta^(m+1) / (m+1)! <= 1e-17: as ||Y^j||_1 <= theta^j, the tail sum_{j>m} Y^j / j!
+// has ||.||_1 <= theta^(m+1) / (m+1)! / (1 - theta / (m+2)) <= 1.2e-17, and
+// ||expm(Y)||_1 >= 1 / ||expm(-Y)||_1 >= exp(-theta) >= 0.6, so the truncation is below
+// rounding (2e-17 relative). theta <= 1/2 needs m <= 16 (0.5^17 / 17! = 2e-20); a
+// slow adaptation step (theta ~ 1e-9) takes m = 1, E = I + Y with no product at all.
 Matrix4d expm(const Matrix4d& X) noexcept {
   const double norm = X.cwiseAbs().colwise().sum().maxCoeff();
   if (!(norm <= 1e300)) return Matrix4d::Constant(std::numeric_limits<double>::quiet_NaN());
   const int k = norm > 0.5 ? static_cast<int>(std::ceil(std::log2(norm / 0.5))) : 0;
-  const Matrix4d Y = std::ldexp(1.0, -k) * X;
-  Matrix4d E = Matrix4d::Identity(), term = Matrix4d::Identity();
-  for (int j = 1; j <= 16; ++j) {
-    term = (term * Y / j).eval();
-    E += term;
-    if (term.cwiseAbs().maxCoeff() <= 1e-17) break;
+  const double scale = k > 0 ? std::ldexp(1.0, -k) : 1.0;
+  const Matrix4d Y = scale * X;
+  const double theta = scale * norm;
+  int m = 1;
+  for (double bound = 0.5 * theta * theta; bound > 1e-17 && m < 16; bound *= theta / (m + 1)) ++m;
+  Matrix4d E = (1.0 / m) * Y;
+  E.diagonal().array() += 1.0;
+  for (int j = m - 1; j >= 1; --j) {
+    E = ((1.0 / j) * Y * E).eval();
+    E.diagonal().array() += 1.0;
   }
   for (int i = 0; i < k; ++i) E = (E * E).eval();
   return E;
+}
+
+// whether a symmetric 4x4 M is positive definite: the pivots of its elimination
+// (M = L D L^T, no square roots) all > 0
+bool positiveDefinite(Matrix4d M) noexcept {
+  for (int j = 0; j < 4; ++j) {
+    const double d = M(j, j);
+    if (!(d > 0.0)) return false;
+    const double inv = 1.0 / d;
+    for (int i = j + 1; i < 4; ++i) {
+      const double l = M(i, j) * inv;
+      for (int c = j + 1; c <= i; ++c) M(i, c) -= l * M(c, j);
+    }
+  }
+  return true;
 }
 
 double minEigenvalue(const Matrix4d& P) {
@@ -375,29 +399,23 @@ void AdaptiveController::step() noexcept {
       leak();
       continue;
     }
-    const Matrix4d P = pseudoInertia(theta_.segment<10>(b.start));
-    const Eigen::LLT<Matrix4d> llt(P);
-    if (llt.info() != Eigen::Success) {
-      ++frozen_steps_;
-      leak();
-      continue;
-    }
     const Matrix4d G = gradientMatrix(Yt_s_.segment<10>(b.start));
     if (G.isZero(0.0)) {  // a step of nothing (s = 0): the estimate exactly as it was
       leak();
       continue;
     }
-    // P+ = L expm(-dt/gamma A) L^T = F F^T with F = L expm(-dt/(2 gamma) A), A = L^T G L:
-    // a Gram matrix of a nonsingular F, positive definite by construction
-    const Matrix4d L = llt.matrixL();
-    Matrix4d A = L.transpose() * G * L;
-    A = 0.5 * (A + A.transpose()).eval();
-    const Matrix4d F = L * expm(-0.5 * dt / b.gamma * A);
-    const Matrix4d next = F * F.transpose();
+    // P+ = B P B^T, B = expm(-dt/(2 gamma) P G): the exponential map without a factor
+    // of P (gtc/adaptive.hpp); a congruence of P by a nonsingular B, positive definite
+    // by construction (symmetrized against rounding)
+    const Matrix4d P = pseudoInertia(theta_.segment<10>(b.start));
+    const Matrix4d B = expm((-0.5 * dt / b.gamma) * P * G);
+    Matrix4d next = B * P * B.transpose();
+    next = 0.5 * (next + next.transpose()).eval();
     // under rounding, a step so large that an eigenvalue falls below 1e-12 tr(P)
-    // would not survive the conversion to parameters: it is not taken
-    const Eigen::LLT<Matrix4d> margin(next - kConeMargin * next.trace() * Matrix4d::Identity());
-    if (!next.allFinite() || margin.info() != Eigen::Success)
+    // would not survive the conversion to parameters: it is not taken (nor is any
+    // step from a P that is not positive definite, which the law never leaves)
+    if (!next.allFinite() ||
+        !positiveDefinite(next - kConeMargin * next.trace() * Matrix4d::Identity()))
       ++frozen_steps_;
     else
       theta_.segment<10>(b.start) = parametersOfPseudoInertia(next);
@@ -413,8 +431,7 @@ Status AdaptiveController::setParameters(const VectorIn& theta) noexcept {
       if (!(theta[b.start] > 0.0)) return Status::kInvalidGains;
       continue;
     }
-    const Eigen::LLT<Matrix4d> llt(pseudoInertia(theta.segment<10>(b.start)));
-    if (llt.info() != Eigen::Success) return Status::kInvalidGains;
+    if (!positiveDefinite(pseudoInertia(theta.segment<10>(b.start)))) return Status::kInvalidGains;
   }
   theta_ = theta;
   return Status::kOk;

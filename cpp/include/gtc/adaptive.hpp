@@ -20,10 +20,12 @@
 //   V_b = V_GTC + sum_b gamma_b D(P_b || P_hat_b),
 //   D(P || Q) = log det(Q P^-1) + tr(Q^-1 P) - 4 (the log-det Bregman divergence):
 //   dV_b/dt = -s^T H s - q_err^T K Omega q_err as for (a). Discretized by the
-//   exponential map, P+ = P^1/2 expm(-dt/gamma P^1/2 G P^1/2) P^1/2, computed
-//   with the Cholesky factor L (P = L L^T; any factor gives the same P+):
-//   P+ = L expm(-dt/gamma L^T G L) L^T = F F^T, F = L expm(-dt/(2 gamma) L^T G L),
-//   a Gram matrix of a nonsingular F: positive definite for every step.
+//   exponential map, P+ = P^1/2 expm(-dt/gamma P^1/2 G P^1/2) P^1/2. Any factor
+//   P = L L^T gives the same P+ = F F^T, F = L expm(-dt/(2 gamma) L^T G L), and as
+//   L (L^T G L)^j = (P G)^j L for every j, F = expm(-dt/(2 gamma) P G) L, so that
+//   P+ = B P B^T,  B = expm(-dt/(2 gamma) P G),
+//   computed so, with no factorization: a congruence of P by a nonsingular B,
+//   positive definite for every step.
 //   A scalar parameter (armature, friction) is a 1x1 pseudo-inertia: p+ = p exp(-dt/gamma p y).
 //   Under rounding, a step whose result has an eigenvalue below 1e-12 tr(P+) is
 //   not taken (the block keeps its estimate; frozenSteps() counts them), so every
