@@ -10,6 +10,8 @@
 #include <pinocchio/algorithm/regressor.hpp>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <unsupported/Eigen/MatrixFunctions>
 
 #include <gtest/gtest.h>
 
@@ -368,3 +370,99 @@ TEST(Adaptive, RefusalsNameTheParameter) {
 }
 
 }  // namespace
+
+namespace {
+
+// the textbook exponential map of one body, as the natural law defines it:
+// P+ = P^1/2 expm(-dt/gamma P^1/2 G P^1/2) P^1/2 (the square root from the
+// symmetric eigendecomposition, expm Eigen's Pade approximant), with G the
+// symmetric 4x4 of <G, P(dpi)> = y^T dpi for every dpi, solved for from that
+// definition (10 equations, one per parameter); theta: ||dt/(2 gamma) P G||_1, the
+// norm gtc's expm scales by (B = expm(-dt/(2 gamma) P G), P+ = B P B^T)
+Eigen::Matrix4d referenceExponentialMap(const Eigen::Matrix4d& P, const Eigen::Matrix<double, 10, 1>& y,
+                                        double dt, double gamma, double& theta) {
+  // G's 10 free entries, in the order (00, 01, 11, 02, 12, 22, 03, 13, 23, 33)
+  const int rows[10] = {0, 0, 1, 0, 1, 2, 0, 1, 2, 3}, cols[10] = {0, 1, 1, 2, 2, 2, 3, 3, 3, 3};
+  auto unit = [&](int e) {
+    Eigen::Matrix4d E = Eigen::Matrix4d::Zero();
+    E(rows[e], cols[e]) = E(cols[e], rows[e]) = 1.0;
+    return E;
+  };
+  Eigen::Matrix<double, 10, 10> M;
+  for (int i = 0; i < 10; ++i) {
+    const Eigen::Matrix4d Pi = gtc::pseudoInertia(Eigen::Matrix<double, 10, 1>::Unit(i));
+    for (int e = 0; e < 10; ++e) M(i, e) = (unit(e) * Pi).trace();
+  }
+  const Eigen::Matrix<double, 10, 1> g = M.fullPivLu().solve(y);
+  Eigen::Matrix4d G = Eigen::Matrix4d::Zero();
+  for (int e = 0; e < 10; ++e) G += g[e] * unit(e);
+  theta = (0.5 * dt / gamma * P * G).cwiseAbs().colwise().sum().maxCoeff();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(P);
+  const Eigen::Matrix4d R = eig.eigenvectors() * eig.eigenvalues().cwiseSqrt().asDiagonal() *
+                            eig.eigenvectors().transpose();
+  const Eigen::Matrix4d X = (-dt / gamma) * R * G * R;
+  return R * X.exp() * R;
+}
+
+}  // namespace
+
+TEST(Adaptive, TheNaturalStepIsTheExponentialMapOfTheReference) {
+  // one tick of the natural law against referenceExponentialMap per body, from Y^T s
+  // of the explicit regressor: gains from slow steps (a low degree of expm's series,
+  // P moving by 1e-8 of itself) to steps that need the scaling and squaring (P growing
+  // a hundredfold), on random states of the LWR and the Panda
+  std::mt19937 gen{35};
+  for (const gtc::Robot& robot : {lwrWithArmature(), pandaWithArmature()}) {
+    const int n = robot.nv(), N = gtc::numBodies(robot);
+    gtc::RegressorColumns cols;
+    cols.armature = true;
+    VectorXd theta0 = gtc::inertialParameters(robot, cols);
+    theta0.head(10 * N) = gtc::nearestPhysical(theta0.head(10 * N), 1e-5);
+    gtc::RegressorWorkspace rws(robot);
+    MatrixXd Y(n, cols.count(robot));
+    const gtc::Gains gains = gtcGains(n);
+    double smallest = 1e300, largest = 0.0;  // ||dt/(2 gamma) P G||_1 over the steps
+    for (const double gamma : {1e6, 1.0, 0.1, 0.01}) {
+      gtc::AdaptationOptions o;
+      o.law = gtc::AdaptationLaw::kNatural;
+      o.gamma = VectorXd::Constant(1, gamma);
+      gtc::AdaptiveController c(robot, gains, o, theta0);
+      for (int t = 0; t < 10; ++t) {
+        const VectorXd q = randomVector(gen, n, 1.5), qd = randomVector(gen, n, 1.0),
+                       q_des = q + randomVector(gen, n, 0.05), qd_des = randomVector(gen, n, 1.0),
+                       qdd_des = randomVector(gen, n, 3.0);
+        // the law's errors (2), (7), (8)
+        const VectorXd q_err = q - q_des, qd_err = qd - qd_des;
+        const VectorXd qd_ref = qd_des - gains.Omega.cwiseProduct(q_err),
+                       qdd_ref = qdd_des - gains.Omega.cwiseProduct(qd_err),
+                       s = qd_err + gains.Omega.cwiseProduct(q_err);
+        ASSERT_EQ(gtc::passivityRegressor(robot, rws, q, qd, qd_ref, qdd_ref, Y, cols), gtc::Status::kOk);
+        const VectorXd yts = Y.transpose() * s;
+        c.reset();  // every step from theta0 (a large gain would make the estimate run off)
+        const VectorXd before = c.parameters();
+        VectorXd tau(n);
+        ASSERT_EQ(c.torque(q, qd, q_des, qd_des, qdd_des, tau), gtc::Status::kOk);
+        for (int b = 0; b < N; ++b) {
+          const Eigen::Matrix4d P = gtc::pseudoInertia(before.segment<10>(10 * b));
+          double theta = 0.0;
+          const Eigen::Matrix4d expected =
+              referenceExponentialMap(P, yts.segment<10>(10 * b), o.dt, gamma, theta);
+          const Eigen::Matrix4d got = gtc::pseudoInertia(c.parameters().segment<10>(10 * b));
+          // the estimate, and the step itself (a slow step is 1e-9 of P: its own error shows
+          // here, above the reference's rounding, ~1e-15 of P)
+          EXPECT_LT((got - expected).norm(), 1e-12 * std::max(P.norm(), expected.norm()))
+              << robot.name() << " gamma " << gamma;
+          EXPECT_LT((got - expected).norm(), 1e-6 * (expected - P).norm() + 1e-14 * P.norm())
+              << robot.name() << " gamma " << gamma << " body " << b;
+          smallest = std::min(smallest, theta);
+          largest = std::max(largest, theta);
+        }
+      }
+      EXPECT_EQ(c.frozenSteps(), 0) << robot.name() << " gamma " << gamma;
+    }
+    // the range the steps covered (1e-12 to 6.5 on the LWR, to 10 on the Panda): steps of
+    // degree 1 (theta^2 / 2 <= 1e-17) and scaled ones
+    EXPECT_LT(smallest, 4e-9) << robot.name();
+    EXPECT_GT(largest, 2.0) << robot.name();  // two halvings at least
+  }
+}
