@@ -305,6 +305,16 @@ int main(int argc, char** argv) {
       return a->parameters().allFinite() ? std::string() : std::string("the adaptive estimate diverged");
     };
   }
+  // the adaptive tick's part on the recursive passes: Y theta_hat and Y^T s in one
+  // call, at the tick's reference velocity and acceleration and sliding variable
+  const VectorXd a_qd_ref = qd_des - Omega.cwiseProduct(q - q_des),
+                 a_qdd_ref = qdd_des - Omega.cwiseProduct(qd - qd_des), a_s = qd - a_qd_ref;
+  VectorXd a_yts(theta0.size());
+  callSide("gtc::passivityRegressorProducts", [&] {
+    gtc::passivityRegressorProducts(robot, rws, q, qd, a_qd_ref, a_qdd_ref, theta0, a_s, tau_ctrl, a_yts,
+                                    with_armature);
+    sink += a_yts[0];
+  });
 
   // floors of one control step: the tick and the plant's forward dynamics
   // (1 evaluation for semi-implicit Euler, 4 for RK4), nothing else
