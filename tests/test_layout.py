@@ -239,3 +239,15 @@ def test_result_draws_through_the_writers_viz_registered(tmp_path, monkeypatch):
     monkeypatch.delitem(result.WRITERS, "plot")
     with pytest.raises(RuntimeError, match=r"Result: no plot writer registered \(gtc.viz registers it"):
         res.plot()
+
+
+def test_the_cpp_tests_copy_of_the_lwr_urdf_is_the_generated_one():
+    """cpp/tests/lwr4plus_urdf.hpp holds gtc.models.lwr4plus.urdf("cad") for the C++ tests (which
+    run no Python): the copy may not drift from what the package generates."""
+    from pathlib import Path
+
+    from gtc.models import lwr4plus
+
+    text = (Path(__file__).resolve().parents[1] / "cpp" / "tests" / "lwr4plus_urdf.hpp").read_text()
+    copy = text.split('R"URDF(', 1)[1].split(')URDF"', 1)[0]
+    assert copy == lwr4plus.urdf("cad").rstrip("\n")  # the copy without the final newline
