@@ -59,6 +59,11 @@ def test_inertia_decides_on_planted_data_either_side():
     assert not rules.inertia_decides(**_planted(rigid_at_shaped=_rigid_at(1.0, 1)))
     assert rules.inertia_decides(**_planted(rigid_at_shaped=_rigid_at(1.0 - EPS, 1)))
     assert not rules.inertia_decides(**_planted(rigid_at_shaped=_rigid_at(1.2, 1)))  # well above 1, not only at it
+    assert not rules.inertia_decides(**_planted(rigid_shaped=[1.2, 0.99]))
+    # an elastic plant well above 1 where the rigid plant is unstable too: not the springs stabilizing
+    high = np.full((2, 3, 2), 0.99)
+    high[1, :, 0] = 1.5
+    assert rules.inertia_decides(**_planted(rigid_at_shaped=_rigid_at(1.0, 1), elastic_radius=high))
     # ... unless the elastic plant is unstable there too, at every K_J (radius 1 is not stable)
     soft = np.full((2, 3, 2), 0.99)
     soft[1, :, 0] = 1.0

@@ -117,6 +117,11 @@ def test_velocity_unchanged_is_an_equivalence_test_with_a_declared_margin():
     straddle[2, 1] = margin * (1 + 1e-9)  # one seed either side: inconclusive
     res = v.exp1_velocity_unchanged(k, rq, inside, straddle, free, part)[1]
     assert status(res) == "inconclusive" and res.holds is None and res.kind == "claim"
+    # exactly at the margin (share 1, dyadic changes, so that the logarithms are equal bit for bit)
+    ref = np.array([[1.0, 1.0], [2.0, 2.0]])
+    assert v.rules.unchanged_next_to(np.array([[1.0, 1.0], [2.0, 2.0]]), ref, share=1.0) is True  # allowed = margin
+    assert v.rules.unchanged_next_to(np.array([[1.0, 1.0], [2.0, 4.0]]), ref, share=1.0) is None  # forced = margin
+    assert v.rules.unchanged_next_to(np.array([[1.0, 1.0], [4.0, 4.0]]), ref, share=1.0) is False
     # the margin is measured on the position's smallest per-seed change: a seed whose position
     # barely changes shrinks it
     rq_flat = rq.copy()
