@@ -185,7 +185,9 @@ def test_cost_table_has_one_line_per_pair_and_each_figure_in_its_arms_column():
         for r in rows:  # each row's figure in its arm's column, and nothing else in the line
             col = bk.column_of(r["robot"], robots)
             k = robots.index(col) if col is not None else 0
-            assert cells[k].startswith(f"{r['ratio']['median']:.2f}x"), (label, r["robot"], cells)
+            # an inconsistent row shows no figure on the page (RESULTS.md says why)
+            want = "inconsistent (see RESULTS.md)" if r["inconsistent"] else f"{r['ratio']['median']:.2f}x"
+            assert cells[k].startswith(want), (label, r["robot"], cells)
             filled.add(k)
         assert {k for k, c in enumerate(cells) if c} == filled, (label, cells)
     overhead = [cells for label, cells in lines if "(python_overhead)" in label]
