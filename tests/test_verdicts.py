@@ -221,6 +221,7 @@ def test_zero_stiffness_one_reading_on_both_plants():
     assert v.rules.drift_onset((0.1, 0.0), (True, True)) == (None, 0.0)
     assert v.rules.drift_onset((1.0, 0.0, 0.1), (True, False, True)) == (0.0, 0.1)
     assert v.rules.drift_onset((0.0, 0.01, 0.1, 1.0), (False, False, True, True)) == (0.01, 0.1)
+    assert v.rules.drift_onset((0.0, 0.01, 0.03, 0.1), (False, False, False, True)) == (0.03, 0.1)
 
 
 def test_findings_are_not_judged():
@@ -249,6 +250,9 @@ def test_exp2_fits_after_the_twin_offset_within_the_declared_margin():
     straddle[1, 1] = pred[1] + offset[1, 1] - 1.01 * edge[1, 0]  # one seed past it
     res = v.exp2_deflection_paper_way(("SLC", "GTC"), pred, straddle, offset)
     assert status(res) == "inconclusive" and res.inconclusive
+    # exactly at a dyadic margin: inside
+    assert v.rules.fits_offset([[1.5]], [1.0], [[0.0]], margin=0.5) is True
+    assert v.rules.fits_offset([[1.5 + 2.0**-30]], [1.0], [[0.0]], margin=0.5) is False
     # a large offset (the trajectory's own error several times the deflection) is subtracted, not folded
     big = -3.5 * pred[:, None] * np.ones((1, 2))
     assert status(v.exp2_deflection_paper_way(("SLC", "GTC"), pred, pred[:, None] + big, big)) == "holds"
@@ -357,12 +361,14 @@ def test_exp3_thresholds_live_in_the_rules():
     assert r.grows_after_release(1.0 + 3.0 * 0.25 + 1e-9, 1.0, 0.25)
     assert not r.grows_after_release(1.0 + 3.0 * 0.25, 1.0, 0.25)
     assert not r.grows_after_release(1.0 - 3.0 * 0.25 - 1e-9, 1.0, 0.25)  # a fall is no growth
+    assert r.grows_after_release(3.0, 1.0, 0.25) and not r.grows_after_release(3.0, 2.5, 0.25)  # a difference, not a ratio
     # settled: back within 10 % of the peak deviation above the level before the push
     t = np.arange(0.0, 2.0, 0.25)
     e = np.array([0.0, 5.0, 10.0, 3.0, 2.0 + 1e-9, 2.0, 1.0, 1.0])
     assert r.settle_time(t, e, 0.5, base=1.0, peak=11.0) == pytest.approx(0.75)  # e = 2.0 at t = 1.25
     assert r.settle_time(t, e, 0.5, base=0.0, peak=11.0) == pytest.approx(1.0)  # e = 1.0 <= 1.1 at t = 1.5
     assert r.settle_time(t, e, 0.5, base=0.0, peak=1.0) == math.inf
+    assert r.settle_time(t, e, 0.25, base=0.0, peak=60.0) == 0.0  # already settled at the release tick itself
     # Exp. 2 reads the last half of its window
     w = r.read_window(np.arange(0.0, 4.0, 0.5), 1.0, 3.0)
     assert np.flatnonzero(w).tolist() == [4, 5]
