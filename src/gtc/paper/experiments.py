@@ -367,11 +367,6 @@ class Exp1:
     plant: str = "rigid"
 
     @property
-    def zero_stiffness_exact_model(self) -> np.ndarray:
-        """(seeds, periods - 1) per-period RMS ||q_err|| at k = -Omega, plant = model."""
-        return self.exact_per_period_q
-
-    @property
     def gravity_drifts(self) -> np.ndarray:
         """(len(scales),) whether the position error drifts at each gravity-error scale (rules.drifts)."""
         return np.array([not _rules.bounded(f, p) for f, p in zip(self.gravity_finished, self.gravity_per_period_q)])
